@@ -56,6 +56,19 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod bin;
+pub mod camera;
+pub mod clip;
+pub mod fixed;
+pub mod framebuffer;
 pub mod lighting;
+pub mod mesh;
 pub mod normals;
+pub mod raster;
+pub mod render;
+pub mod scene;
+pub mod setup;
+pub mod shade;
+pub mod simd;
 pub mod vectors;
+pub mod vertex;

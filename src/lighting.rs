@@ -181,8 +181,9 @@ impl Light {
     }
 }
 
-/// Which specular term the light model uses.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+/// Which specular term the light model uses (the scene's `lighting.specular`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum SpecularModel {
     /// Blinn-Phong: `(n.h)^s`, `h = normalize(l + v)` (OpenGL's fixed function).
     #[default]

@@ -1,0 +1,191 @@
+//! Binning: which screen tiles each set-up triangle may touch.
+//!
+//! Contract: the screen is cut into square tiles of [`TILE_SIZE`] pixels (the last row and
+//! column may be partial). Each triangle is listed in every tile its pixel bounding box
+//! overlaps, in the order triangles were submitted, so that a tile sees its triangles in
+//! drawing order (the depth test's tie rule depends on it). Bins are built per setup chunk
+//! as compressed rows (a counting sort: offsets + items), so binning allocates two vectors per
+//! chunk rather than one per tile.
+//!
+//! Tile size: 64 x 64 after measurement (BENCHMARKS.md): a tile's depth (f32) and triangle id
+//! (u32) buffers take 32 KiB and stay in the 48 KiB L1 data cache while triangles are
+//! rasterized into them; 32 x 32 tiles quadrupled the binning work for large triangles and
+//! 128 x 128 left one of the two cores idle at the end of small frames.
+
+/// Tile side in pixels.
+pub const TILE_SIZE: usize = 64;
+
+/// The tiles of a `width x height` image.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TileGrid {
+    /// Image width in pixels.
+    pub width: usize,
+    /// Image height in pixels.
+    pub height: usize,
+    /// Tiles per row.
+    pub tiles_x: usize,
+    /// Tile rows.
+    pub tiles_y: usize,
+}
+
+impl TileGrid {
+    /// The grid covering an image.
+    #[must_use]
+    pub fn new(width: usize, height: usize) -> Self {
+        Self {
+            width,
+            height,
+            tiles_x: width.div_ceil(TILE_SIZE),
+            tiles_y: height.div_ceil(TILE_SIZE),
+        }
+    }
+
+    /// Number of tiles.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.tiles_x * self.tiles_y
+    }
+
+    /// True for an empty image (never, for a validated scene).
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The pixel rectangle of tile `t`: `(x0, y0, width, height)`.
+    #[must_use]
+    pub fn rect(&self, t: usize) -> (usize, usize, usize, usize) {
+        let (tx, ty) = (t % self.tiles_x, t / self.tiles_x);
+        let (x0, y0) = (tx * TILE_SIZE, ty * TILE_SIZE);
+        (
+            x0,
+            y0,
+            TILE_SIZE.min(self.width - x0),
+            TILE_SIZE.min(self.height - y0),
+        )
+    }
+
+    /// The inclusive range of tiles a pixel bounding box `[x0, x1] x [y0, y1]` (already
+    /// clamped to the image) overlaps.
+    #[must_use]
+    pub fn tiles_of(&self, bbox: [i32; 4]) -> TileRect {
+        let t = |v: i32| (v.max(0) as usize / TILE_SIZE) as u16;
+        TileRect {
+            x0: t(bbox[0]),
+            y0: t(bbox[1]),
+            x1: t(bbox[2]),
+            y1: t(bbox[3]),
+        }
+    }
+}
+
+/// An inclusive rectangle of tiles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TileRect {
+    /// First tile column.
+    pub x0: u16,
+    /// First tile row.
+    pub y0: u16,
+    /// Last tile column.
+    pub x1: u16,
+    /// Last tile row.
+    pub y1: u16,
+}
+
+/// Triangle lists per tile for one setup chunk, in submission order.
+#[derive(Clone, Debug, Default)]
+pub struct Bins {
+    offsets: Vec<u32>,
+    items: Vec<u32>,
+}
+
+impl Bins {
+    /// Bins triangles `0..rects.len()` (chunk-local indices) by their tile rectangles.
+    #[must_use]
+    pub fn build(grid: &TileGrid, rects: &[TileRect]) -> Self {
+        let mut counts = vec![0u32; grid.len() + 1];
+        for r in rects {
+            for ty in r.y0..=r.y1 {
+                let row = usize::from(ty) * grid.tiles_x;
+                for tx in r.x0..=r.x1 {
+                    counts[row + usize::from(tx) + 1] += 1;
+                }
+            }
+        }
+        for t in 1..counts.len() {
+            counts[t] += counts[t - 1];
+        }
+        let mut fill = counts.clone();
+        let mut items = vec![0u32; counts[grid.len()] as usize];
+        for (i, r) in rects.iter().enumerate() {
+            for ty in r.y0..=r.y1 {
+                let row = usize::from(ty) * grid.tiles_x;
+                for tx in r.x0..=r.x1 {
+                    let slot = &mut fill[row + usize::from(tx)];
+                    items[*slot as usize] = i as u32;
+                    *slot += 1;
+                }
+            }
+        }
+        Self {
+            offsets: counts,
+            items,
+        }
+    }
+
+    /// The chunk-local triangle indices binned into tile `t`, in submission order.
+    #[must_use]
+    pub fn tile(&self, t: usize) -> &[u32] {
+        match (self.offsets.get(t), self.offsets.get(t + 1)) {
+            (Some(&a), Some(&b)) => &self.items[a as usize..b as usize],
+            _ => &[],
+        }
+    }
+
+    /// Total (triangle, tile) pairs.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.items.len()
+    }
+
+    /// True when no triangle was binned.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.items.is_empty()
+    }
+}
+
+const _: () = assert!(TILE_SIZE % 8 == 0, "tiles hold whole 8-pixel SIMD rows");
+const _: () = assert!(
+    TILE_SIZE * TILE_SIZE <= u16::MAX as usize + 1,
+    "pixel index fits u16"
+);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_covers_partial_tiles() {
+        let g = TileGrid::new(130, 64);
+        assert_eq!((g.tiles_x, g.tiles_y, g.len()), (3, 1, 3));
+        assert_eq!(g.rect(2), (128, 0, 2, 64));
+    }
+
+    #[test]
+    fn bins_keep_submission_order() {
+        let g = TileGrid::new(128, 128);
+        let rects = [
+            g.tiles_of([0, 0, 100, 10]),  // tiles 0, 1
+            g.tiles_of([70, 70, 80, 80]), // tile 3
+            g.tiles_of([0, 0, 127, 127]), // all
+        ];
+        let b = Bins::build(&g, &rects);
+        assert_eq!(b.tile(0), &[0, 2]);
+        assert_eq!(b.tile(1), &[0, 2]);
+        assert_eq!(b.tile(2), &[2]);
+        assert_eq!(b.tile(3), &[1, 2]);
+        assert_eq!(b.len(), 7);
+        assert!(b.tile(99).is_empty());
+    }
+}

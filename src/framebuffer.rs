@@ -1,0 +1,192 @@
+//! The output image: 8-bit RGB, row 0 at the top, and the quantization rule of the spec.
+//!
+//! `quantize(c) = round(clamp(c, 0, 1) * 255)` (as OpenGL), after the sRGB transfer function
+//! when the scene asks for it. PNG files are written through a temporary file in the same
+//! directory and renamed into place, so a failed write never leaves a truncated image and
+//! never replaces an existing one.
+
+use std::path::Path;
+
+use glam::Vec3;
+
+/// The sRGB transfer function (IEC 61966-2-1) of a linear value in `[0, 1]`.
+#[inline]
+#[must_use]
+pub fn srgb_encode(c: f32) -> f32 {
+    if c <= 0.003_130_8 {
+        12.92 * c
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// The 8-bit value of a linear channel: `round(clamp(c) * 255)` (sRGB-encoded first if
+/// `srgb`). NaN maps to 0.
+#[inline]
+#[must_use]
+pub fn quantize(c: f32, srgb: bool) -> u8 {
+    let c = if c.is_nan() { 0.0 } else { c.clamp(0.0, 1.0) };
+    let c = if srgb { srgb_encode(c) } else { c };
+    (c * 255.0 + 0.5) as u8
+}
+
+/// The 8-bit RGB of a linear color.
+#[inline]
+#[must_use]
+pub fn quantize_rgb(c: Vec3, srgb: bool) -> [u8; 3] {
+    [
+        quantize(c.x, srgb),
+        quantize(c.y, srgb),
+        quantize(c.z, srgb),
+    ]
+}
+
+/// An 8-bit RGB image, row-major, row 0 at the top.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Framebuffer {
+    width: usize,
+    height: usize,
+    pixels: Vec<u8>,
+}
+
+/// Why a PNG could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum WriteError {
+    /// The file could not be created, written or renamed.
+    #[error("cannot write {path}: {source}")]
+    Io {
+        /// The output path.
+        path: String,
+        /// The reason.
+        source: std::io::Error,
+    },
+    /// PNG encoding failed.
+    #[error("cannot encode {path} as PNG: {source}")]
+    Encode {
+        /// The output path.
+        path: String,
+        /// The encoder's reason.
+        source: image::ImageError,
+    },
+}
+
+impl Framebuffer {
+    /// An image filled with one color.
+    #[must_use]
+    pub fn filled(width: usize, height: usize, rgb: [u8; 3]) -> Self {
+        Self {
+            width,
+            height,
+            pixels: rgb.repeat(width * height),
+        }
+    }
+
+    /// Width in pixels.
+    #[must_use]
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Height in pixels.
+    #[must_use]
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// The RGB bytes, row-major.
+    #[must_use]
+    pub fn pixels(&self) -> &[u8] {
+        &self.pixels
+    }
+
+    /// Mutable RGB bytes, row-major.
+    pub fn pixels_mut(&mut self) -> &mut [u8] {
+        &mut self.pixels
+    }
+
+    /// Pixel `(x, y)`, or `None` outside the image.
+    #[must_use]
+    pub fn pixel(&self, x: usize, y: usize) -> Option<[u8; 3]> {
+        if x >= self.width || y >= self.height {
+            return None;
+        }
+        let i = 3 * (y * self.width + x);
+        Some([self.pixels[i], self.pixels[i + 1], self.pixels[i + 2]])
+    }
+
+    /// Writes a PNG file via a temporary file renamed into place.
+    pub fn write_png(&self, path: &Path) -> Result<(), WriteError> {
+        let display = path.display().to_string();
+        let io = |source| WriteError::Io {
+            path: display.clone(),
+            source,
+        };
+        let dir = path
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        let name = path
+            .file_name()
+            .map_or("out".into(), |n| n.to_string_lossy().into_owned());
+        let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+        let result = image::save_buffer_with_format(
+            &tmp,
+            &self.pixels,
+            self.width as u32,
+            self.height as u32,
+            image::ExtendedColorType::Rgb8,
+            image::ImageFormat::Png,
+        );
+        if let Err(source) = result {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(match source {
+                image::ImageError::IoError(e) => io(e),
+                other => WriteError::Encode {
+                    path: display,
+                    source: other,
+                },
+            });
+        }
+        std::fs::rename(&tmp, path).map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            io(e)
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quantization_rounds_and_clamps() {
+        assert_eq!(quantize(0.5, false), 128); // 127.5 rounds up
+        assert_eq!(quantize(127.4 / 255.0, false), 127);
+        assert_eq!(quantize(-1.0, false), 0);
+        assert_eq!(quantize(7.0, false), 255);
+        assert_eq!(quantize(f32::NAN, false), 0);
+    }
+
+    #[test]
+    fn srgb_matches_the_standard() {
+        assert_eq!(quantize(0.0, true), 0);
+        assert_eq!(quantize(1.0, true), 255);
+        // Linear 0.5 is sRGB 0.7354 -> 187.5... -> 188.
+        assert_eq!(quantize(0.5, true), 188);
+        assert!((srgb_encode(0.002) - 0.02584).abs() < 1e-5);
+    }
+
+    #[test]
+    fn png_round_trip_keeps_row_zero_at_the_top() {
+        let mut fb = Framebuffer::filled(3, 2, [10, 20, 30]);
+        fb.pixels_mut()[0] = 255;
+        let dir = std::env::temp_dir().join(format!("specula-fb-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.png");
+        fb.write_png(&path).unwrap();
+        let img = image::open(&path).unwrap().to_rgb8();
+        assert_eq!(img.get_pixel(0, 0).0, [255, 20, 30]);
+        assert_eq!(img.get_pixel(2, 1).0, [10, 20, 30]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -1,0 +1,1062 @@
+//! The scene: a TOML file in the format of `shared/spec/scene-v1.md` (documented for users in
+//! `docs/scene.md`), parsed, validated and turned into meshes, materials, lights and a camera.
+//!
+//! Contract: every key means exactly what the spec says; unknown keys and sections are errors;
+//! every number is finite and in its range. Every error names the file, the line and column,
+//! the key (as a path such as `lights[1].attenuation`) and what was expected. Nothing here
+//! panics on any input.
+//!
+//! Loading happens once, before any frame: meshes are read or generated here (identical mesh
+//! specifications share one [`Mesh`]), so that a frame's time does not include them.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use glam::{Mat3, Mat4, Vec3};
+use serde::Deserialize;
+use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
+use toml::Spanned;
+
+use crate::camera::{Camera, CameraError};
+use crate::lighting::{
+    Light, LightModel, LightSource, Lighting, Material, MaterialPair, SpecularModel, Spot,
+};
+use crate::mesh::generators::Generator;
+use crate::mesh::obj::{MeshError, load_obj};
+use crate::mesh::{Mesh, NormalsMode};
+
+/// Largest image side in pixels.
+pub const MAX_IMAGE_SIZE: u32 = 16384;
+/// Largest number of triangles in one scene, summed over its objects: a budget that keeps the
+/// renderer's per-triangle buffers far below this machine's memory.
+pub const MAX_SCENE_TRIANGLES: u64 = 40_000_000;
+
+/// The embedded default scene rendered by `specula render` without a scene file.
+pub const DEFAULT_SCENE: &str = include_str!("../examples/default.toml");
+
+/// How a triangle's color is computed (the scene's `lighting.shading`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ShadingMode {
+    /// Per pixel: interpolate position and normal, renormalize, light every pixel.
+    #[default]
+    Phong,
+    /// Per vertex: light each vertex, interpolate the color (OpenGL fixed function).
+    Gouraud,
+    /// Per face: one color per triangle, lit at its centroid with its face normal.
+    Flat,
+}
+
+/// Which faces are discarded (the scene's `lighting.cull`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Cull {
+    /// Draw everything.
+    #[default]
+    None,
+    /// Discard back faces (clockwise on screen).
+    Back,
+    /// Discard front faces (counter-clockwise on screen).
+    Front,
+}
+
+/// The `[image]` table.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImageSettings {
+    /// Width in pixels, `1..=16384`.
+    pub width: u32,
+    /// Height in pixels, `1..=16384`.
+    pub height: u32,
+    /// Linear color of pixels no triangle covers.
+    pub background: Vec3,
+    /// Apply the sRGB transfer function before quantizing.
+    pub srgb: bool,
+}
+
+/// An object's placement: `model = T * Rz * Ry * Rx * S`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transform {
+    /// Translation.
+    pub translate: Vec3,
+    /// Rotation angles in degrees about X, then Y, then Z.
+    pub rotate_deg: Vec3,
+    /// Per-axis scale (never zero).
+    pub scale: Vec3,
+}
+
+impl Default for Transform {
+    fn default() -> Self {
+        Self {
+            translate: Vec3::ZERO,
+            rotate_deg: Vec3::ZERO,
+            scale: Vec3::ONE,
+        }
+    }
+}
+
+impl Transform {
+    /// The model matrix `T * Rz * Ry * Rx * S`.
+    #[must_use]
+    pub fn matrix(&self) -> Mat4 {
+        let r = self.rotate_deg * (std::f32::consts::PI / 180.0);
+        Mat4::from_translation(self.translate)
+            * Mat4::from_rotation_z(r.z)
+            * Mat4::from_rotation_y(r.y)
+            * Mat4::from_rotation_x(r.x)
+            * Mat4::from_scale(self.scale)
+    }
+
+    /// The normal matrix: the inverse transpose of the model's upper 3x3.
+    #[must_use]
+    pub fn normal_matrix(&self) -> Mat3 {
+        Mat3::from_mat4(self.matrix()).inverse().transpose()
+    }
+}
+
+/// One `[[objects]]` entry with its mesh loaded.
+#[derive(Clone, Debug)]
+pub struct Object {
+    /// The mesh, shared between objects with the same mesh specification.
+    pub mesh: Arc<Mesh>,
+    /// What the mesh is: the file path or the generator, for messages.
+    pub mesh_name: String,
+    /// Name of the front material (`"(default)"` when none was given).
+    pub material_name: String,
+    /// Name of the back material.
+    pub back_material_name: String,
+    /// Front and back materials.
+    pub materials: MaterialPair,
+    /// The normals mode the mesh was built with.
+    pub normals: NormalsMode,
+    /// Placement.
+    pub transform: Transform,
+}
+
+/// A loaded, validated scene.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// Where it came from (`"(default scene)"` for the embedded one).
+    pub name: String,
+    /// The `[image]` table.
+    pub image: ImageSettings,
+    /// The `[camera]` table.
+    pub camera: Camera,
+    /// The lighting equation's switches (`specular`, `two_sided`, `local_viewer`,
+    /// `global_ambient`, `attenuate_ambient`).
+    pub model: LightModel,
+    /// Per pixel, per vertex or per face.
+    pub shading: ShadingMode,
+    /// Face culling.
+    pub cull: Cull,
+    /// The lights, in file order.
+    pub lights: Vec<Light>,
+    /// The objects, in file order (which is also the drawing order).
+    pub objects: Vec<Object>,
+}
+
+impl Scene {
+    /// Reads and validates the scene file at `path`, loading its meshes.
+    pub fn load(path: &Path) -> Result<Self, SceneError> {
+        let display = path.display().to_string();
+        if path.is_dir() {
+            return Err(SceneError::IsDirectory { path: display });
+        }
+        let bytes = std::fs::read(path).map_err(|source| SceneError::Io {
+            path: display.clone(),
+            source,
+        })?;
+        let text = text_of(&bytes).map_err(|line| SceneError::NotText {
+            path: display.clone(),
+            line,
+        })?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        Self::parse(text, &display, base)
+    }
+
+    /// The embedded default scene (generated meshes only).
+    ///
+    /// # Panics
+    /// Never in a released build: the embedded text is checked by the test suite.
+    #[must_use]
+    pub fn default_scene() -> Self {
+        Self::parse(DEFAULT_SCENE, "(default scene)", Path::new("."))
+            .expect("the embedded default scene is valid")
+    }
+
+    /// Parses scene text; `name` is used in messages, `base` resolves mesh paths.
+    pub fn parse(text: &str, name: &str, base: &Path) -> Result<Self, SceneError> {
+        let src = Source { name, text };
+        let deserializer = toml::Deserializer::parse(text).map_err(|e| src.toml_error(&e, ""))?;
+        let raw: RawScene = serde_path_to_error::deserialize(deserializer).map_err(|e| {
+            // Spanned<T> fields show up as a private segment of the path; users never see it.
+            let key = e
+                .path()
+                .to_string()
+                .replace(".$__serde_spanned_private_value", "");
+            src.toml_error(e.inner(), if key == "." { "" } else { &key })
+        })?;
+        raw.build(&src, base)
+    }
+
+    /// The lighting environment: light model, lights and viewer.
+    #[must_use]
+    pub fn lighting(&self) -> Lighting {
+        Lighting {
+            model: self.model,
+            lights: self.lights.clone(),
+            viewer: self.camera.viewer(),
+        }
+    }
+
+    /// Total triangles over all objects.
+    #[must_use]
+    pub fn triangle_count(&self) -> usize {
+        self.objects.iter().map(|o| o.mesh.triangle_count()).sum()
+    }
+
+    /// Changes the image size (the projection follows the new aspect ratio).
+    pub fn set_size(&mut self, width: Option<u32>, height: Option<u32>) -> Result<(), SceneError> {
+        for (key, value) in [("--width", width), ("--height", height)] {
+            if let Some(v) = value
+                && !(1..=MAX_IMAGE_SIZE).contains(&v)
+            {
+                return Err(SceneError::Option {
+                    option: key.into(),
+                    message: format!("{v} is out of range: expected 1..={MAX_IMAGE_SIZE}"),
+                });
+            }
+        }
+        self.image.width = width.unwrap_or(self.image.width);
+        self.image.height = height.unwrap_or(self.image.height);
+        Ok(())
+    }
+}
+
+/// Returns the text, or the 1-based line of the first byte that makes it not text (invalid
+/// UTF-8 or a NUL byte).
+pub(crate) fn text_of(bytes: &[u8]) -> Result<&str, usize> {
+    let line_at = |offset: usize| 1 + bytes[..offset].iter().filter(|&&b| b == b'\n').count();
+    let text = std::str::from_utf8(bytes).map_err(|e| line_at(e.valid_up_to()))?;
+    match bytes.iter().position(|&b| b == 0) {
+        Some(nul) => Err(line_at(nul)),
+        None => Ok(text),
+    }
+}
+
+/// Why a scene could not be loaded. Every variant names the file; those about content also
+/// give the line, column and key.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// The file could not be read.
+    #[error("cannot read scene file {path}: {source}")]
+    Io {
+        /// The scene file.
+        path: String,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+    /// A directory was given instead of a file.
+    #[error("scene file {path} is a directory, expected a TOML scene file")]
+    IsDirectory {
+        /// The path given.
+        path: String,
+    },
+    /// The file is binary or not UTF-8.
+    #[error(
+        "scene file {path} is not a text file (invalid UTF-8 or a NUL byte at line {line}); expected a TOML scene file"
+    )]
+    NotText {
+        /// The scene file.
+        path: String,
+        /// First bad line.
+        line: usize,
+    },
+    /// A key has a bad value, is unknown, or the TOML is malformed.
+    #[error("{path}:{line}:{column}: {}{message}", key_prefix(.key))]
+    Invalid {
+        /// The scene file.
+        path: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// The key, as a path like `objects[2].mesh` (empty for syntax errors).
+        key: String,
+        /// What is wrong and what was expected.
+        message: String,
+    },
+    /// A mesh file could not be loaded.
+    #[error("{path}:{line}:{column}: {key}: {source}")]
+    Mesh {
+        /// The scene file.
+        path: String,
+        /// 1-based line of the `mesh` key.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// The key, like `objects[0].mesh`.
+        key: String,
+        /// The mesh loader's error (it names the mesh file).
+        source: MeshError,
+    },
+    /// A command-line override is out of range.
+    #[error("{option}: {message}")]
+    Option {
+        /// The option, like `--width`.
+        option: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+fn key_prefix(key: &str) -> String {
+    if key.is_empty() {
+        String::new()
+    } else {
+        format!("{key}: ")
+    }
+}
+
+/// The text being parsed, for turning byte spans into lines and columns.
+struct Source<'a> {
+    name: &'a str,
+    text: &'a str,
+}
+
+impl Source<'_> {
+    fn line_column(&self, offset: usize) -> (usize, usize) {
+        let offset = offset.min(self.text.len());
+        let before = self.text.get(..offset).unwrap_or(self.text);
+        let line = 1 + before.matches('\n').count();
+        let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+        let column = 1 + before[line_start..].chars().count();
+        (line, column)
+    }
+
+    fn invalid(&self, span: &Range<usize>, key: &str, message: impl Into<String>) -> SceneError {
+        let (line, column) = self.line_column(span.start);
+        SceneError::Invalid {
+            path: self.name.to_string(),
+            line,
+            column,
+            key: key.to_string(),
+            message: message.into(),
+        }
+    }
+
+    fn toml_error(&self, e: &toml::de::Error, key: &str) -> SceneError {
+        let span = e.span().unwrap_or(0..0);
+        // toml's messages can span lines; the error is one paragraph.
+        let message = e.message().split_whitespace().collect::<Vec<_>>().join(" ");
+        self.invalid(&span, key, message)
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Validated value types: each rejects bad values while deserializing, so that the TOML
+// deserializer reports the error at the value's position.
+
+/// A finite number (TOML float or integer).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Num(f32);
+
+impl<'de> Deserialize<'de> for Num {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = f64::deserialize(d)?;
+        finite_f32(v).map(Num).map_err(de::Error::custom)
+    }
+}
+
+fn finite_f32(v: f64) -> Result<f32, String> {
+    let f = v as f32;
+    if f.is_finite() {
+        Ok(f)
+    } else {
+        Err(format!("expected a finite number, found {v}"))
+    }
+}
+
+/// `[x, y, z]` of finite numbers; with `ALPHA`, a 4th component is accepted and ignored.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Triple<const ALPHA: bool>(Vec3);
+type V3 = Triple<false>;
+type Color = Triple<true>;
+
+impl<'de, const ALPHA: bool> Deserialize<'de> for Triple<ALPHA> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V<const A: bool>;
+        impl<'de, const A: bool> Visitor<'de> for V<A> {
+            type Value = Triple<A>;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                if A {
+                    f.write_str("a color [r, g, b] or [r, g, b, a] of finite numbers")
+                } else {
+                    f.write_str("a vector [x, y, z] of finite numbers")
+                }
+            }
+            fn visit_seq<S: SeqAccess<'de>>(self, mut seq: S) -> Result<Self::Value, S::Error> {
+                let mut items = Vec::with_capacity(4);
+                while let Some(Num(x)) = seq.next_element()? {
+                    items.push(x);
+                }
+                match items.as_slice() {
+                    [x, y, z] => Ok(Triple(Vec3::new(*x, *y, *z))),
+                    [x, y, z, _alpha] if A => Ok(Triple(Vec3::new(*x, *y, *z))),
+                    _ => Err(de::Error::invalid_length(items.len(), &self)),
+                }
+            }
+        }
+        d.deserialize_seq(V::<ALPHA>)
+    }
+}
+
+/// An image side: an integer in `1..=16384`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Side(u32);
+
+impl<'de> Deserialize<'de> for Side {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = i64::deserialize(d)?;
+        u32::try_from(v)
+            .ok()
+            .filter(|v| (1..=MAX_IMAGE_SIZE).contains(v))
+            .map(Side)
+            .ok_or_else(|| {
+                de::Error::custom(format!(
+                    "{v} is out of range: expected an integer in 1..={MAX_IMAGE_SIZE}"
+                ))
+            })
+    }
+}
+
+/// `scale = 2.0` or `scale = [sx, sy, sz]`, every component non-zero.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Scale(Vec3);
+
+impl<'de> Deserialize<'de> for Scale {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged, expecting = "a number or [sx, sy, sz] of finite numbers")]
+        enum Either {
+            Uniform(Num),
+            Axes(V3),
+        }
+        let s = match Either::deserialize(d)? {
+            Either::Uniform(Num(s)) => Vec3::splat(s),
+            Either::Axes(Triple(v)) => v,
+        };
+        if s.cmpeq(Vec3::ZERO).any() {
+            return Err(de::Error::custom(
+                "a scale component is 0, which flattens the object and has no normal matrix; expected non-zero scale",
+            ));
+        }
+        Ok(Scale(s))
+    }
+}
+
+/// `mesh = "file.obj"` or `mesh = { sphere = { ... } }`.
+#[derive(Clone, Debug, PartialEq)]
+enum MeshSpec {
+    File(String),
+    Generated(Generator),
+}
+
+impl<'de> Deserialize<'de> for MeshSpec {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = MeshSpec;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str(
+                    "a Wavefront OBJ path or a generator table such as { sphere = { radius = 1.0 } } \
+                     (generators: sphere, torus, plane, cube, cylinder)",
+                )
+            }
+            fn visit_str<E: de::Error>(self, s: &str) -> Result<MeshSpec, E> {
+                Ok(MeshSpec::File(s.to_string()))
+            }
+            fn visit_map<M: MapAccess<'de>>(self, map: M) -> Result<MeshSpec, M::Error> {
+                Generator::deserialize(de::value::MapAccessDeserializer::new(map))
+                    .map(MeshSpec::Generated)
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// The file's shape, as serde sees it.
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawScene {
+    #[serde(default)]
+    image: RawImage,
+    #[serde(default)]
+    camera: RawCamera,
+    #[serde(default)]
+    lighting: RawLighting,
+    #[serde(default)]
+    lights: Vec<Spanned<RawLight>>,
+    #[serde(default)]
+    materials: BTreeMap<String, RawMaterial>,
+    #[serde(default)]
+    objects: Vec<RawObject>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawImage {
+    width: Option<Side>,
+    height: Option<Side>,
+    background: Option<Color>,
+    srgb: Option<bool>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawCamera {
+    eye: Option<Spanned<V3>>,
+    target: Option<Spanned<V3>>,
+    up: Option<Spanned<V3>>,
+    fov_y: Option<Spanned<Num>>,
+    near: Option<Spanned<Num>>,
+    far: Option<Spanned<Num>>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawLighting {
+    specular: Option<SpecularModel>,
+    shading: Option<ShadingMode>,
+    two_sided: Option<bool>,
+    local_viewer: Option<bool>,
+    global_ambient: Option<Color>,
+    attenuate_ambient: Option<bool>,
+    cull: Option<Cull>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLight {
+    position: Option<V3>,
+    direction: Option<Spanned<V3>>,
+    ambient: Option<Color>,
+    diffuse: Option<Color>,
+    specular: Option<Color>,
+    attenuation: Option<Spanned<V3>>,
+    spot_direction: Option<Spanned<V3>>,
+    spot_exponent: Option<Spanned<Num>>,
+    spot_cutoff: Option<Spanned<Num>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawMaterial {
+    emission: Option<Color>,
+    ambient: Option<Color>,
+    diffuse: Option<Color>,
+    specular: Option<Color>,
+    shininess: Option<Spanned<Num>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawObject {
+    mesh: Spanned<MeshSpec>,
+    material: Option<Spanned<String>>,
+    back_material: Option<Spanned<String>>,
+    normals: Option<NormalsMode>,
+    translate: Option<V3>,
+    rotate: Option<V3>,
+    scale: Option<Scale>,
+}
+
+const DEFAULT_MATERIAL_NAME: &str = "(default)";
+
+impl RawScene {
+    fn build(self, src: &Source, base: &Path) -> Result<Scene, SceneError> {
+        let image = ImageSettings {
+            width: self.image.width.map_or(800, |s| s.0),
+            height: self.image.height.map_or(600, |s| s.0),
+            background: self.image.background.map_or(Vec3::ZERO, |c| c.0),
+            srgb: self.image.srgb.unwrap_or(false),
+        };
+        let camera = self.camera.build(src)?;
+        let l = &self.lighting;
+        let model = LightModel {
+            specular: l.specular.unwrap_or_default(),
+            global_ambient: l.global_ambient.map_or(Vec3::ZERO, |c| c.0),
+            two_sided: l.two_sided.unwrap_or(false),
+            local_viewer: l.local_viewer.unwrap_or(true),
+            attenuate_ambient: l.attenuate_ambient.unwrap_or(false),
+        };
+        let lights = self
+            .lights
+            .into_iter()
+            .enumerate()
+            .map(|(i, light)| build_light(src, i, light))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut materials = BTreeMap::new();
+        for (name, m) in self.materials {
+            let material = m.build(src, &name)?;
+            materials.insert(name, material);
+        }
+        let mut cache: Vec<((MeshKey, NormalsMode), Arc<Mesh>)> = Vec::new();
+        let mut objects = Vec::with_capacity(self.objects.len());
+        let mut total_triangles = 0u64;
+        for (i, o) in self.objects.into_iter().enumerate() {
+            let object = o.build(src, base, i, &materials, &mut cache)?;
+            total_triangles += object.mesh.triangle_count() as u64;
+            if total_triangles > MAX_SCENE_TRIANGLES {
+                return Err(src.invalid(
+                    &(0..0),
+                    &format!("objects[{i}]"),
+                    format!(
+                        "the scene has more than {MAX_SCENE_TRIANGLES} triangles in all; \
+                         expected at most that many"
+                    ),
+                ));
+            }
+            objects.push(object);
+        }
+        Ok(Scene {
+            name: src.name.to_string(),
+            image,
+            camera,
+            model,
+            shading: l.shading.unwrap_or_default(),
+            cull: l.cull.unwrap_or_default(),
+            lights,
+            objects,
+        })
+    }
+}
+
+impl RawCamera {
+    fn build(&self, src: &Source) -> Result<Camera, SceneError> {
+        let vec = |v: &Option<Spanned<V3>>, d: Vec3| v.as_ref().map_or(d, |s| s.get_ref().0);
+        let num = |v: &Option<Spanned<Num>>, d: f32| v.as_ref().map_or(d, |s| s.get_ref().0);
+        let span = |v: Option<Range<usize>>| v.unwrap_or(0..0);
+        let camera = Camera::new(
+            vec(&self.eye, Vec3::new(0.0, 0.0, 5.0)),
+            vec(&self.target, Vec3::ZERO),
+            vec(&self.up, Vec3::Y),
+            num(&self.fov_y, 45.0),
+            num(&self.near, 0.1),
+            num(&self.far, 100.0),
+        );
+        camera.map_err(|e| {
+            let (key, at) = match e {
+                CameraError::EyeIsTarget => {
+                    ("camera.target", self.target.as_ref().map(Spanned::span))
+                }
+                CameraError::UpParallel => ("camera.up", self.up.as_ref().map(Spanned::span)),
+                CameraError::FieldOfView => {
+                    ("camera.fov_y", self.fov_y.as_ref().map(Spanned::span))
+                }
+                CameraError::Near => ("camera.near", self.near.as_ref().map(Spanned::span)),
+                CameraError::Far => ("camera.far", self.far.as_ref().map(Spanned::span)),
+                CameraError::NotFinite => ("camera", None),
+            };
+            let at = at
+                .or_else(|| self.eye.as_ref().map(Spanned::span))
+                .or_else(|| self.near.as_ref().map(Spanned::span));
+            src.invalid(&span(at), key, e.to_string())
+        })
+    }
+}
+
+fn build_light(src: &Source, i: usize, spanned: Spanned<RawLight>) -> Result<Light, SceneError> {
+    let at = spanned.span();
+    let raw = spanned.into_inner();
+    let key = |k: &str| format!("lights[{i}].{k}");
+    let source = match (raw.position, &raw.direction) {
+        (Some(_), Some(d)) => {
+            return Err(src.invalid(
+                &d.span(),
+                &key("direction"),
+                "a light has either a position (point light) or a direction (directional light), not both",
+            ));
+        }
+        (Some(p), None) => LightSource::Point(p.0),
+        (None, Some(d)) => {
+            let dir = d.get_ref().0.try_normalize().ok_or_else(|| {
+                src.invalid(
+                    &d.span(),
+                    &key("direction"),
+                    "the direction toward the light is zero; expected a non-zero vector",
+                )
+            })?;
+            LightSource::Directional(dir)
+        }
+        (None, None) => Light::default().source,
+    };
+    let mut light = Light {
+        source,
+        ambient: raw.ambient.map_or(Vec3::ZERO, |c| c.0),
+        diffuse: raw.diffuse.map_or(Vec3::ONE, |c| c.0),
+        specular: raw.specular.map_or(Vec3::ONE, |c| c.0),
+        ..Light::default()
+    };
+    if let Some(att) = &raw.attenuation {
+        let a = att.get_ref().0;
+        if a.cmplt(Vec3::ZERO).any() || a.x <= 0.0 {
+            return Err(src.invalid(
+                &att.span(),
+                &key("attenuation"),
+                format!(
+                    "[{}, {}, {}] makes 1/(a + b d + c d^2) infinite or negative at some distance; \
+                     expected a > 0, b >= 0, c >= 0",
+                    a.x, a.y, a.z
+                ),
+            ));
+        }
+        light.attenuation = a;
+    }
+    let cutoff = match &raw.spot_cutoff {
+        Some(c) => {
+            let v = c.get_ref().0;
+            if !((0.0..=90.0).contains(&v) || v == 180.0) {
+                return Err(src.invalid(
+                    &c.span(),
+                    &key("spot_cutoff"),
+                    format!("{v} degrees: expected 0..=90, or 180 for no spot (as OpenGL)"),
+                ));
+            }
+            v
+        }
+        None => 180.0,
+    };
+    let exponent = match &raw.spot_exponent {
+        Some(e) if e.get_ref().0 < 0.0 => {
+            return Err(src.invalid(
+                &e.span(),
+                &key("spot_exponent"),
+                format!("{}: expected a number >= 0", e.get_ref().0),
+            ));
+        }
+        Some(e) => e.get_ref().0,
+        None => 0.0,
+    };
+    if let Some(sd) = &raw.spot_direction {
+        let dir = sd.get_ref().0.try_normalize().ok_or_else(|| {
+            src.invalid(
+                &sd.span(),
+                &key("spot_direction"),
+                "the spot direction is zero; expected a non-zero vector",
+            )
+        })?;
+        if cutoff != 180.0 {
+            if matches!(light.source, LightSource::Directional(_)) {
+                return Err(src.invalid(
+                    &sd.span(),
+                    &key("spot_direction"),
+                    "a spot needs a point light (a position); OpenGL ignores spots on directional lights",
+                ));
+            }
+            light.spot = Some(Spot {
+                direction: dir,
+                exponent,
+                cutoff_deg: cutoff,
+            });
+        }
+    } else if cutoff != 180.0 {
+        return Err(src.invalid(
+            &at,
+            &key("spot_cutoff"),
+            "a spot cutoff without spot_direction; expected spot_direction = [x, y, z] too",
+        ));
+    }
+    Ok(light)
+}
+
+impl RawMaterial {
+    fn build(self, src: &Source, name: &str) -> Result<Material, SceneError> {
+        let d = Material::default();
+        let shininess = match self.shininess {
+            Some(s) if s.get_ref().0 < 0.0 => {
+                return Err(src.invalid(
+                    &s.span(),
+                    &format!("materials.{name}.shininess"),
+                    format!(
+                        "{}: expected a number >= 0 (OpenGL: 0..=128)",
+                        s.get_ref().0
+                    ),
+                ));
+            }
+            Some(s) => s.get_ref().0,
+            None => d.shininess,
+        };
+        Ok(Material {
+            emission: self.emission.map_or(d.emission, |c| c.0),
+            ambient: self.ambient.map_or(d.ambient, |c| c.0),
+            diffuse: self.diffuse.map_or(d.diffuse, |c| c.0),
+            specular: self.specular.map_or(d.specular, |c| c.0),
+            shininess,
+        })
+    }
+}
+
+/// What identifies a mesh for sharing: the canonical file path or the generator.
+#[derive(Clone, Debug, PartialEq)]
+enum MeshKey {
+    File(PathBuf),
+    Generated(Generator),
+}
+
+impl RawObject {
+    fn build(
+        self,
+        src: &Source,
+        base: &Path,
+        i: usize,
+        materials: &BTreeMap<String, Material>,
+        cache: &mut Vec<((MeshKey, NormalsMode), Arc<Mesh>)>,
+    ) -> Result<Object, SceneError> {
+        let lookup = |name: &Option<Spanned<String>>,
+                      key: &str|
+         -> Result<(String, Material), SceneError> {
+            match name {
+                None => Ok((DEFAULT_MATERIAL_NAME.to_string(), Material::default())),
+                Some(n) => materials
+                    .get(n.get_ref())
+                    .map(|m| (n.get_ref().clone(), *m))
+                    .ok_or_else(|| {
+                        let known: Vec<&str> = materials.keys().map(String::as_str).collect();
+                        src.invalid(
+                            &n.span(),
+                            &format!("objects[{i}].{key}"),
+                            format!(
+                                "unknown material `{}`; expected one of the [materials.*] tables: {}",
+                                n.get_ref(),
+                                if known.is_empty() { "(none defined)".to_string() } else { known.join(", ") }
+                            ),
+                        )
+                    }),
+            }
+        };
+        let (material_name, front) = lookup(&self.material, "material")?;
+        let (back_material_name, back) = if self.back_material.is_some() {
+            lookup(&self.back_material, "back_material")?
+        } else {
+            (material_name.clone(), front)
+        };
+        let normals = self.normals.unwrap_or_default();
+        let mesh_span = self.mesh.span();
+        let mesh_key_name = format!("objects[{i}].mesh");
+        let (key, mesh_name) = match self.mesh.into_inner() {
+            MeshSpec::File(rel) => {
+                let path = base.join(&rel);
+                (MeshKey::File(path.clone()), path.display().to_string())
+            }
+            MeshSpec::Generated(g) => {
+                let name = format!("{g:?}");
+                (MeshKey::Generated(g), name)
+            }
+        };
+        let cache_key = (key, normals);
+        let mesh = if let Some((_, m)) = cache.iter().find(|(k, _)| *k == cache_key) {
+            Arc::clone(m)
+        } else {
+            let mesh = match &cache_key.0 {
+                MeshKey::File(path) => load_obj(path, normals).map_err(|source| {
+                    let (line, column) = src.line_column(mesh_span.start);
+                    SceneError::Mesh {
+                        path: src.name.to_string(),
+                        line,
+                        column,
+                        key: mesh_key_name.clone(),
+                        source,
+                    }
+                })?,
+                MeshKey::Generated(g) => g.build(normals),
+            };
+            let mesh = Arc::new(mesh);
+            cache.push((cache_key, Arc::clone(&mesh)));
+            mesh
+        };
+        Ok(Object {
+            mesh,
+            mesh_name,
+            material_name,
+            back_material_name,
+            materials: MaterialPair { front, back },
+            normals,
+            transform: Transform {
+                translate: self.translate.map_or(Vec3::ZERO, |v| v.0),
+                rotate_deg: self.rotate.map_or(Vec3::ZERO, |v| v.0),
+                scale: self.scale.map_or(Vec3::ONE, |s| s.0),
+            },
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Scene, SceneError> {
+        Scene::parse(text, "test.toml", Path::new("."))
+    }
+
+    fn error(text: &str) -> String {
+        match parse(text) {
+            Ok(_) => panic!("expected an error for:\n{text}"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    #[test]
+    fn empty_file_gives_the_documented_defaults() {
+        let s = parse("").unwrap();
+        assert_eq!((s.image.width, s.image.height), (800, 600));
+        assert_eq!(s.camera.eye(), Vec3::new(0.0, 0.0, 5.0));
+        assert_eq!(s.model, LightModel::default());
+        assert!(s.objects.is_empty() && s.lights.is_empty());
+    }
+
+    #[test]
+    fn unknown_keys_are_errors_with_line_and_key() {
+        let e = error("[image]\nwidth = 10\nheigth = 20\n");
+        assert!(e.starts_with("test.toml:3:1:"), "{e}");
+        assert!(e.contains("heigth"), "{e}");
+        let e = error("[imag]\nwidth = 10\n");
+        assert!(e.contains("imag") && e.contains("test.toml:1:"), "{e}");
+    }
+
+    #[test]
+    fn out_of_range_values_name_the_key() {
+        let e = error("[image]\nwidth = 0\n");
+        assert!(
+            e.contains("test.toml:2:9") && e.contains("image.width") && e.contains("1..=16384"),
+            "{e}"
+        );
+        let e = error("[camera]\nfov_y = 180.0\n");
+        assert!(
+            e.contains("test.toml:2:9") && e.contains("camera.fov_y"),
+            "{e}"
+        );
+        let e = error("[camera]\nnear = 2.0\nfar = 1.0\n");
+        assert!(e.contains("camera.far") && e.contains(":3:"), "{e}");
+        let e = error("[camera]\neye = [1.0, 2.0, 3.0]\ntarget = [1.0, 2.0, 3.0]\n");
+        assert!(e.contains("camera.target"), "{e}");
+        let e = error("[camera]\nup = [0.0, 0.0, -2.0]\n");
+        assert!(e.contains("camera.up") && e.contains("parallel"), "{e}");
+    }
+
+    #[test]
+    fn nan_and_infinity_are_rejected_everywhere() {
+        for text in [
+            "[image]\nbackground = [nan, 0.0, 0.0]\n",
+            "[camera]\nfov_y = inf\n",
+            "[[lights]]\nposition = [0.0, -inf, 0.0]\n",
+            "[materials.a]\nshininess = nan\n",
+            "[[objects]]\nmesh = { sphere = { radius = 1.0, slices = 8, stacks = 4 } }\ntranslate = [nan, 0, 0]\n",
+        ] {
+            let e = error(text);
+            assert!(e.contains("finite"), "{text}: {e}");
+        }
+    }
+
+    #[test]
+    fn light_validation() {
+        let e = error("[[lights]]\nposition = [0.0, 1.0, 0.0]\nattenuation = [0.0, 1.0, 0.0]\n");
+        assert!(
+            e.contains("lights[0].attenuation") && e.contains(":3:"),
+            "{e}"
+        );
+        let e = error("[[lights]]\ndirection = [0.0, 0.0, 0.0]\n");
+        assert!(e.contains("lights[0].direction"), "{e}");
+        let e = error("[[lights]]\nposition = [0.0, 1.0, 0.0]\ndirection = [0.0, 1.0, 0.0]\n");
+        assert!(e.contains("not both"), "{e}");
+        let e = error(
+            "[[lights]]\nposition = [0.0, 1.0, 0.0]\nspot_direction = [0.0, -1.0, 0.0]\nspot_cutoff = 95.0\n",
+        );
+        assert!(e.contains("spot_cutoff") && e.contains(":4:"), "{e}");
+        let s = parse("[[lights]]\nposition = [0.0, 1.0, 0.0]\nspot_direction = [0.0, -2.0, 0.0]\nspot_cutoff = 30.0\nspot_exponent = 4\n").unwrap();
+        let spot = s.lights[0].spot.unwrap();
+        assert_eq!(
+            (spot.direction, spot.exponent, spot.cutoff_deg),
+            (-Vec3::Y, 4.0, 30.0)
+        );
+        let s = parse("[[lights]]\ndiffuse = [0.5, 0.5, 0.5, 1.0]\n").unwrap();
+        assert_eq!(s.lights[0].source, LightSource::Directional(Vec3::Z));
+        assert_eq!(s.lights[0].diffuse, Vec3::splat(0.5));
+    }
+
+    #[test]
+    fn materials_and_objects() {
+        let text = "[materials.red]\ndiffuse = [1, 0, 0]\nshininess = 10\n\
+                    [[objects]]\nmesh = { sphere = { radius = 1.0, slices = 8, stacks = 4 } }\nmaterial = \"red\"\n\
+                    [[objects]]\nmesh = { sphere = { radius = 1.0, slices = 8, stacks = 4 } }\nscale = 2.0\n";
+        let s = parse(text).unwrap();
+        assert_eq!(s.objects[0].materials.front.diffuse, Vec3::X);
+        assert_eq!(s.objects[0].materials.back.shininess, 10.0);
+        assert_eq!(s.objects[1].materials.front, Material::default());
+        assert_eq!(s.objects[1].transform.scale, Vec3::splat(2.0));
+        assert!(
+            Arc::ptr_eq(&s.objects[0].mesh, &s.objects[1].mesh),
+            "same spec, one mesh"
+        );
+        assert_eq!(s.triangle_count(), 2 * 8 * 6);
+        let e = error(
+            "[[objects]]\nmesh = { sphere = { radius = 1.0, slices = 8, stacks = 4 } }\nmaterial = \"blue\"\n",
+        );
+        assert!(
+            e.contains("objects[0].material") && e.contains("blue") && e.contains(":3:"),
+            "{e}"
+        );
+        let e = error("[materials.a]\nshininess = -1\n");
+        assert!(e.contains("materials.a.shininess"), "{e}");
+        let e = error(
+            "[[objects]]\nmesh = { sphere = { radius = 1.0, slices = 8, stacks = 4 } }\nscale = [1, 0, 1]\n",
+        );
+        assert!(e.contains("objects[0].scale"), "{e}");
+        let e = error("[[objects]]\nmesh = { teapot = { } }\n");
+        assert!(e.contains("objects[0].mesh") && e.contains("teapot"), "{e}");
+        let e = error("[lighting]\nshading = \"smooth\"\n");
+        assert!(
+            e.contains("lighting.shading") && e.contains("gouraud"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn malformed_toml_names_the_line() {
+        let e = error("[image]\nwidth = = 3\n");
+        assert!(e.starts_with("test.toml:2:"), "{e}");
+        assert!(!e.contains('\n'), "one paragraph: {e}");
+    }
+
+    #[test]
+    fn transform_order_is_t_rz_ry_rx_s() {
+        let t = Transform {
+            translate: Vec3::new(1.0, 0.0, 0.0),
+            rotate_deg: Vec3::new(90.0, 90.0, 0.0),
+            scale: Vec3::new(2.0, 1.0, 1.0),
+        };
+        // x: scaled to (2,0,0); Rx keeps it; Ry(90) sends +x to -z; then translate.
+        let p = t.matrix().transform_point3(Vec3::X);
+        assert!((p - Vec3::new(1.0, 0.0, -2.0)).length() < 1e-5, "{p:?}");
+        // y: Rx(90) sends +y to +z; Ry(90) sends +z to +x.
+        let q = t.matrix().transform_point3(Vec3::Y);
+        assert!((q - Vec3::new(2.0, 0.0, 0.0)).length() < 1e-5, "{q:?}");
+    }
+
+    #[test]
+    fn text_detection() {
+        assert_eq!(text_of(b"a = 1\n"), Ok("a = 1\n"));
+        assert_eq!(text_of(b"a = 1\nb\0"), Err(2));
+        assert_eq!(text_of(b"x\ny\n\xff"), Err(3));
+    }
+
+    #[test]
+    fn default_scene_is_valid() {
+        let s = Scene::default_scene();
+        assert!(s.objects.len() >= 5 && s.lights.len() >= 2);
+    }
+}

@@ -1,0 +1,612 @@
+//! SIMD in one room: the 8-lane types the shading kernel is written in.
+//!
+//! Every use of `wide` in the crate is in this file. [`F32x8`] is eight f32 lanes, [`Mask8`]
+//! a per-lane condition, [`Vec3x8`] eight 3-vectors in structure-of-arrays form. The kernel
+//! reads like the scalar formula on these types.
+//!
+//! `wide` chooses its instructions when the crate is compiled: with AVX2 and FMA enabled
+//! (`-C target-cpu=x86-64-v3`, this repository's default, see `.cargo/config.toml` and
+//! BENCHMARKS.md) an `F32x8` is one 256-bit register and `mul_add` one FMA; on a plain x86-64
+//! build it is two SSE halves. Results differ between the builds by rounding only; both are
+//! tested against the scalar reference.
+//!
+//! Approximations and their bounds:
+//! - [`F32x8::rsqrt`]: the hardware estimate (about 12 bits) refined by one Newton step, to
+//!   about 2e-7 relative error, so that normalized vectors are unit to f32 precision on
+//!   every build.
+//! - [`F32x8::pow`]: `2^(e log2 b)` with `log2` from an odd series in `(m-1)/(m+1)` (degree
+//!   9, error below 3e-8 on the mantissa) and `2^f` from a degree-7 polynomial (relative error
+//!   below 3e-9); the relative error of the power is below `2e-7 + 8e-8 |e log2 b|` (below
+//!   2e-5 for a specular base of 0.5 and shininess 128), far inside one 8-bit level.
+
+use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+
+use glam::Vec3;
+use wide::{f32x8, i32x8};
+
+/// Lanes per SIMD step.
+pub const LANES: usize = 8;
+
+/// Eight f32 lanes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct F32x8(f32x8);
+
+/// A per-lane condition: all bits set (true) or clear (false) in each lane.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mask8(f32x8);
+
+impl F32x8 {
+    /// All lanes zero.
+    pub const ZERO: Self = Self(f32x8::ZERO);
+    /// All lanes one.
+    pub const ONE: Self = Self(f32x8::ONE);
+
+    /// All lanes `v`.
+    #[inline(always)]
+    #[must_use]
+    pub fn splat(v: f32) -> Self {
+        Self(f32x8::splat(v))
+    }
+
+    /// The lanes of an array.
+    #[inline(always)]
+    #[must_use]
+    pub fn new(v: [f32; LANES]) -> Self {
+        Self(f32x8::new(v))
+    }
+
+    /// The 8 values starting at `s[start]`; `None` if fewer than 8 remain.
+    #[inline(always)]
+    #[must_use]
+    pub fn load(s: &[f32], start: usize) -> Option<Self> {
+        let chunk: &[f32; LANES] = s.get(start..start + LANES)?.try_into().ok()?;
+        Some(Self(f32x8::new(*chunk)))
+    }
+
+    /// The lanes as an array.
+    #[inline(always)]
+    #[must_use]
+    pub fn to_array(self) -> [f32; LANES] {
+        self.0.to_array()
+    }
+
+    /// `self * a + b`, fused where the build has FMA.
+    #[inline(always)]
+    #[must_use]
+    pub fn mul_add(self, a: Self, b: Self) -> Self {
+        Self(self.0.mul_add(a.0, b.0))
+    }
+
+    /// Lane-wise maximum (NaN handling unspecified: inputs are never NaN here).
+    #[inline(always)]
+    #[must_use]
+    pub fn max(self, o: Self) -> Self {
+        Self(self.0.fast_max(o.0))
+    }
+
+    /// Lane-wise minimum (NaN handling unspecified).
+    #[inline(always)]
+    #[must_use]
+    pub fn min(self, o: Self) -> Self {
+        Self(self.0.fast_min(o.0))
+    }
+
+    /// Clamps every lane to `[0, 1]`.
+    #[inline(always)]
+    #[must_use]
+    pub fn saturate(self) -> Self {
+        self.max(Self::ZERO).min(Self::ONE)
+    }
+
+    /// Lane-wise square root (IEEE).
+    #[inline(always)]
+    #[must_use]
+    pub fn sqrt(self) -> Self {
+        Self(self.0.sqrt())
+    }
+
+    /// `1 / sqrt(x)`: the hardware estimate plus one Newton step (relative error about 2e-7
+    /// on every build). Infinite or NaN for `x <= 0`: callers mask those lanes.
+    #[inline(always)]
+    #[must_use]
+    pub fn rsqrt(self) -> Self {
+        let y = self.0.recip_sqrt();
+        // y' = y (1.5 - 0.5 x y^2)
+        let half_x = self.0 * f32x8::splat(0.5);
+        Self(y * (f32x8::splat(1.5) - half_x * y * y))
+    }
+
+    /// Lane-wise `a < b`.
+    #[inline(always)]
+    #[must_use]
+    pub fn lt(self, o: Self) -> Mask8 {
+        Mask8(self.0.simd_lt(o.0))
+    }
+
+    /// Lane-wise `a <= b`.
+    #[inline(always)]
+    #[must_use]
+    pub fn le(self, o: Self) -> Mask8 {
+        Mask8(self.0.simd_le(o.0))
+    }
+
+    /// Lane-wise `a > b`.
+    #[inline(always)]
+    #[must_use]
+    pub fn gt(self, o: Self) -> Mask8 {
+        Mask8(self.0.simd_gt(o.0))
+    }
+
+    /// Lane-wise `a >= b`.
+    #[inline(always)]
+    #[must_use]
+    pub fn ge(self, o: Self) -> Mask8 {
+        Mask8(self.0.simd_ge(o.0))
+    }
+
+    /// Lane-wise `a == b`.
+    #[inline(always)]
+    #[must_use]
+    pub fn eq(self, o: Self) -> Mask8 {
+        Mask8(self.0.simd_eq(o.0))
+    }
+
+    /// `log2(x)` for finite `x > 0` (see the module doc for its error). Lanes `<= 0` give a
+    /// large negative number, not NaN.
+    #[inline(always)]
+    #[must_use]
+    pub fn log2(self) -> Self {
+        let bits: i32x8 = wide::bytemuck::cast(self.0);
+        // Split x = m 2^e with m in [sqrt(1/2), sqrt(2)).
+        let offset = i32x8::splat(0x3f35_04f3); // bits of sqrt(1/2)
+        let shifted = bits - offset;
+        let e = shifted >> 23u32;
+        let m_bits = (shifted & i32x8::splat(0x007f_ffff)) + offset;
+        let m: f32x8 = wide::bytemuck::cast(m_bits);
+        let e = f32x8::from_i32x8(e);
+        // log2(m) = 2/ln2 * atanh(t), t = (m - 1) / (m + 1), |t| < 0.1716.
+        let t = (m - f32x8::ONE) / (m + f32x8::ONE);
+        let t2 = t * t;
+        let series = t2
+            .mul_add(f32x8::splat(1.0 / 9.0), f32x8::splat(1.0 / 7.0))
+            .mul_add(t2, f32x8::splat(1.0 / 5.0))
+            .mul_add(t2, f32x8::splat(1.0 / 3.0))
+            .mul_add(t2, f32x8::ONE);
+        let log_m = t * series * f32x8::splat(2.0 * std::f32::consts::LOG2_E);
+        // Non-positive inputs: a very negative log, so that pow gives 0.
+        let positive = self.0.simd_gt(f32x8::ZERO);
+        Self(positive.select(e + log_m, f32x8::splat(-1000.0)))
+    }
+
+    /// `2^x`, flushed to 0 below `2^-126` and saturated at `2^127`.
+    #[inline(always)]
+    #[must_use]
+    pub fn exp2(self) -> Self {
+        let x = self
+            .0
+            .fast_max(f32x8::splat(-126.0))
+            .fast_min(f32x8::splat(127.0));
+        let n = x.round();
+        let f = x - n; // [-0.5, 0.5]
+        // 2^f = e^(f ln2), Taylor to degree 7 in f ln2 (error < 3e-9 relative).
+        let y = f * f32x8::splat(std::f32::consts::LN_2);
+        let p = y
+            .mul_add(f32x8::splat(1.0 / 5040.0), f32x8::splat(1.0 / 720.0))
+            .mul_add(y, f32x8::splat(1.0 / 120.0))
+            .mul_add(y, f32x8::splat(1.0 / 24.0))
+            .mul_add(y, f32x8::splat(1.0 / 6.0))
+            .mul_add(y, f32x8::splat(0.5))
+            .mul_add(y, f32x8::ONE)
+            .mul_add(y, f32x8::ONE);
+        let scale_bits = (n.fast_trunc_int() + i32x8::splat(127)) << 23u32;
+        let scale: f32x8 = wide::bytemuck::cast(scale_bits);
+        let r = p * scale;
+        // Below 2^-126 the scale would be a denormal pattern: flush to zero.
+        Self(x.simd_le(f32x8::splat(-126.0)).select(f32x8::ZERO, r))
+    }
+
+    /// `base^exp` for `base >= 0`, with `0^e = 0` for `e > 0` and `b^0 = 1` for every `b`
+    /// (the convention of shininess 0). See the module doc for the error bound.
+    #[inline(always)]
+    #[must_use]
+    pub fn pow(self, exp: Self) -> Self {
+        let r = (exp * self.log2()).exp2();
+        let r = Self(self.0.simd_gt(f32x8::ZERO).select(r.0, f32x8::ZERO));
+        exp.eq(Self::ZERO).select(Self::ONE, r)
+    }
+
+    /// Converts `[0, 1]` lanes to 8-bit values `round(x * 255)`.
+    #[inline(always)]
+    #[must_use]
+    pub fn to_u8(self) -> [u8; LANES] {
+        let scaled = self
+            .saturate()
+            .mul_add(Self::splat(255.0), Self::splat(0.5));
+        scaled
+            .0
+            .fast_trunc_int()
+            .to_array()
+            .map(|v| v.clamp(0, 255) as u8)
+    }
+}
+
+impl Add for F32x8 {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        Self(self.0 + o.0)
+    }
+}
+impl AddAssign for F32x8 {
+    #[inline(always)]
+    fn add_assign(&mut self, o: Self) {
+        self.0 += o.0;
+    }
+}
+impl Sub for F32x8 {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        Self(self.0 - o.0)
+    }
+}
+impl Mul for F32x8 {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, o: Self) -> Self {
+        Self(self.0 * o.0)
+    }
+}
+impl Div for F32x8 {
+    type Output = Self;
+    #[inline(always)]
+    fn div(self, o: Self) -> Self {
+        Self(self.0 / o.0)
+    }
+}
+impl Neg for F32x8 {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Self(-self.0)
+    }
+}
+
+impl Mask8 {
+    /// All lanes true.
+    #[inline(always)]
+    #[must_use]
+    pub fn all_true() -> Self {
+        Self(f32x8::ZERO.simd_eq(f32x8::ZERO))
+    }
+
+    /// All lanes false.
+    #[inline(always)]
+    #[must_use]
+    pub fn all_false() -> Self {
+        Self(f32x8::ZERO)
+    }
+
+    /// A mask from booleans.
+    #[inline(always)]
+    #[must_use]
+    pub fn from_bools(b: [bool; LANES]) -> Self {
+        let t = Self::all_true().0.to_array()[0];
+        Self(f32x8::new(b.map(|x| if x { t } else { 0.0 })))
+    }
+
+    /// `if self { a } else { b }` per lane.
+    #[inline(always)]
+    #[must_use]
+    pub fn select(self, a: F32x8, b: F32x8) -> F32x8 {
+        F32x8(self.0.select(a.0, b.0))
+    }
+
+    /// `if self { a } else { b }` per lane, for vectors.
+    #[inline(always)]
+    #[must_use]
+    pub fn select3(self, a: Vec3x8, b: Vec3x8) -> Vec3x8 {
+        Vec3x8 {
+            x: self.select(a.x, b.x),
+            y: self.select(a.y, b.y),
+            z: self.select(a.z, b.z),
+        }
+    }
+
+    /// Is any lane true?
+    #[inline(always)]
+    #[must_use]
+    pub fn any(self) -> bool {
+        self.0.any()
+    }
+
+    /// Are all lanes true?
+    #[inline(always)]
+    #[must_use]
+    pub fn all(self) -> bool {
+        self.0.all()
+    }
+
+    /// One bit per lane, lane 0 in bit 0.
+    #[inline(always)]
+    #[must_use]
+    pub fn bits(self) -> u32 {
+        self.0.to_bitmask()
+    }
+}
+
+impl BitAnd for Mask8 {
+    type Output = Self;
+    #[inline(always)]
+    fn bitand(self, o: Self) -> Self {
+        Self(self.0 & o.0)
+    }
+}
+impl BitOr for Mask8 {
+    type Output = Self;
+    #[inline(always)]
+    fn bitor(self, o: Self) -> Self {
+        Self(self.0 | o.0)
+    }
+}
+impl Not for Mask8 {
+    type Output = Self;
+    #[inline(always)]
+    fn not(self) -> Self {
+        Self(!self.0)
+    }
+}
+
+/// Eight 3-vectors, structure of arrays.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Vec3x8 {
+    /// The x components.
+    pub x: F32x8,
+    /// The y components.
+    pub y: F32x8,
+    /// The z components.
+    pub z: F32x8,
+}
+
+impl Vec3x8 {
+    /// All zero.
+    pub const ZERO: Self = Self {
+        x: F32x8::ZERO,
+        y: F32x8::ZERO,
+        z: F32x8::ZERO,
+    };
+
+    /// The same vector in every lane.
+    #[inline(always)]
+    #[must_use]
+    pub fn splat(v: Vec3) -> Self {
+        Self {
+            x: F32x8::splat(v.x),
+            y: F32x8::splat(v.y),
+            z: F32x8::splat(v.z),
+        }
+    }
+
+    /// From eight vectors.
+    #[must_use]
+    pub fn from_vecs(v: [Vec3; LANES]) -> Self {
+        Self {
+            x: F32x8::new(v.map(|a| a.x)),
+            y: F32x8::new(v.map(|a| a.y)),
+            z: F32x8::new(v.map(|a| a.z)),
+        }
+    }
+
+    /// Lane `i` as a glam vector.
+    #[must_use]
+    pub fn lane(&self, i: usize) -> Vec3 {
+        Vec3::new(
+            self.x.to_array()[i],
+            self.y.to_array()[i],
+            self.z.to_array()[i],
+        )
+    }
+
+    /// Dot product per lane.
+    #[inline(always)]
+    #[must_use]
+    pub fn dot(self, o: Self) -> F32x8 {
+        self.x.mul_add(o.x, self.y.mul_add(o.y, self.z * o.z))
+    }
+
+    /// Squared length per lane.
+    #[inline(always)]
+    #[must_use]
+    pub fn length_squared(self) -> F32x8 {
+        self.dot(self)
+    }
+
+    /// Unit vectors; lanes whose length is zero (or below 1e-30) become zero, never NaN.
+    #[inline(always)]
+    #[must_use]
+    pub fn normalize_or_zero(self) -> Self {
+        let len2 = self.length_squared();
+        let ok = len2.gt(F32x8::splat(1e-30));
+        let inv = ok.select(len2.rsqrt(), F32x8::ZERO);
+        self * inv
+    }
+
+    /// Unit vectors and lengths (both zero for zero-length lanes).
+    #[inline(always)]
+    #[must_use]
+    pub fn normalize_and_length(self) -> (Self, F32x8) {
+        let len2 = self.length_squared();
+        let ok = len2.gt(F32x8::splat(1e-30));
+        let inv = ok.select(len2.rsqrt(), F32x8::ZERO);
+        (self * inv, len2 * inv)
+    }
+
+    /// `self * s + o` per component.
+    #[inline(always)]
+    #[must_use]
+    pub fn mul_add(self, s: F32x8, o: Self) -> Self {
+        Self {
+            x: self.x.mul_add(s, o.x),
+            y: self.y.mul_add(s, o.y),
+            z: self.z.mul_add(s, o.z),
+        }
+    }
+
+    /// Component-wise product.
+    #[inline(always)]
+    #[must_use]
+    pub fn hadamard(self, o: Self) -> Self {
+        Self {
+            x: self.x * o.x,
+            y: self.y * o.y,
+            z: self.z * o.z,
+        }
+    }
+}
+
+impl Add for Vec3x8 {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        Self {
+            x: self.x + o.x,
+            y: self.y + o.y,
+            z: self.z + o.z,
+        }
+    }
+}
+impl AddAssign for Vec3x8 {
+    #[inline(always)]
+    fn add_assign(&mut self, o: Self) {
+        *self = *self + o;
+    }
+}
+impl Sub for Vec3x8 {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        Self {
+            x: self.x - o.x,
+            y: self.y - o.y,
+            z: self.z - o.z,
+        }
+    }
+}
+impl Mul<F32x8> for Vec3x8 {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, s: F32x8) -> Self {
+        Self {
+            x: self.x * s,
+            y: self.y * s,
+            z: self.z * s,
+        }
+    }
+}
+impl Neg for Vec3x8 {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Self {
+            x: -self.x,
+            y: -self.y,
+            z: -self.z,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lanes(f: impl Fn(usize) -> f32) -> F32x8 {
+        F32x8::new(std::array::from_fn(f))
+    }
+
+    #[test]
+    fn log2_and_exp2_are_accurate() {
+        for k in 0..2000 {
+            let x = 1e-6f32 * 1.013f32.powi(k);
+            let got = F32x8::splat(x).log2().to_array()[3];
+            assert!(
+                (got - x.log2()).abs() < 3e-6 * x.log2().abs().max(1.0),
+                "log2({x}) = {got}"
+            );
+            let y = -30.0 + 0.03 * k as f32;
+            let got = F32x8::splat(y).exp2().to_array()[5];
+            let want = y.exp2();
+            assert!(
+                (got - want).abs() <= 4e-7 * want,
+                "exp2({y}) = {got} vs {want}"
+            );
+        }
+    }
+
+    #[test]
+    fn pow_matches_powf_with_the_shininess_conventions() {
+        let b = lanes(|i| i as f32 / 7.0);
+        for s in [0.5f32, 1.0, 8.0, 32.0, 128.0, 1000.0] {
+            let got = b.pow(F32x8::splat(s)).to_array();
+            for (i, g) in got.iter().enumerate() {
+                let want = (i as f32 / 7.0).powf(s);
+                assert!(
+                    (g - want).abs() <= 2e-5 * want.max(1e-30) + 1e-30,
+                    "{i}/7 ^ {s}: {g} vs {want}"
+                );
+            }
+        }
+        let zero = F32x8::ZERO.pow(F32x8::ZERO).to_array();
+        assert_eq!(zero, [1.0; 8], "0^0 = 1 (shininess 0)");
+        assert_eq!(F32x8::ZERO.pow(F32x8::splat(3.0)).to_array(), [0.0; 8]);
+        assert_eq!(
+            F32x8::splat(-0.5).pow(F32x8::splat(3.0)).to_array(),
+            [0.0; 8]
+        );
+    }
+
+    #[test]
+    fn rsqrt_is_refined() {
+        let x = lanes(|i| 0.001 + i as f32 * 17.3);
+        for (i, r) in x.rsqrt().to_array().iter().enumerate() {
+            let v = 0.001 + i as f32 * 17.3;
+            assert!((r * v.sqrt() - 1.0).abs() < 5e-7, "{v}: {r}");
+        }
+    }
+
+    #[test]
+    fn normalize_or_zero_never_makes_nan() {
+        let v = Vec3x8::from_vecs([
+            Vec3::ZERO,
+            Vec3::new(3.0, 4.0, 0.0),
+            Vec3::splat(1e-20),
+            Vec3::X,
+            Vec3::Y * 1e10,
+            Vec3::ZERO,
+            Vec3::ONE,
+            -Vec3::Z,
+        ]);
+        let n = v.normalize_or_zero();
+        assert_eq!(n.lane(0), Vec3::ZERO);
+        assert!((n.lane(1) - Vec3::new(0.6, 0.8, 0.0)).length() < 1e-6);
+        assert_eq!(n.lane(2), Vec3::ZERO);
+        assert!((n.lane(4) - Vec3::Y).length() < 1e-6);
+        let (_, len) = v.normalize_and_length();
+        assert!((len.to_array()[1] - 5.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn masks_and_quantization() {
+        let a = lanes(|i| i as f32);
+        let m = a.gt(F32x8::splat(3.5));
+        assert_eq!(m.bits(), 0b1111_0000);
+        assert!(m.any() && !m.all());
+        assert_eq!((!m).bits(), 0b0000_1111);
+        assert_eq!(
+            Mask8::from_bools([true, false, true, false, false, false, false, true]).bits(),
+            0b1000_0101
+        );
+        let q = lanes(|i| [0.0, 0.5, 1.0, 2.0, -1.0, 127.4 / 255.0, 0.999, 0.002][i]).to_u8();
+        assert_eq!(q, [0, 128, 255, 255, 0, 127, 255, 1]);
+        assert_eq!(F32x8::load(&[1.0; 7], 0), None);
+    }
+}
