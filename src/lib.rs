@@ -42,6 +42,8 @@
 //! - [`normals`]: normals by cross product, least-squares plane fit, gradient of an implicit
 //!   surface, `du x dv` of a parametric one, and smooth vertex normals.
 //! - [`lighting`]: materials, lights, the light model and the reference [`lighting::shade`].
+//! - [`mesh`]: indexed triangle meshes from Wavefront OBJ files and built-in generators,
+//!   polygon triangulation, and the `normals = "auto" | "smooth" | "flat"` modes.
 //!
 //! ```
 //! use glam::Vec3;
@@ -57,5 +59,6 @@
 #![warn(missing_docs)]
 
 pub mod lighting;
+pub mod mesh;
 pub mod normals;
 pub mod vectors;

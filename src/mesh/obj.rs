@@ -1,0 +1,543 @@
+//! Wavefront OBJ files: `v`, `vn` and `f`, polygons triangulated, normals by [`NormalsMode`].
+//!
+//! # What is read
+//!
+//! - `v x y z [w]`: a position; exactly 3 or 4 finite numbers, `w` is checked and ignored.
+//! - `vn x y z`: a normal; exactly 3 finite numbers, not all zero; normalized (in f64).
+//! - `f c1 c2 c3 ...`: a polygon of at least 3 corners, each `v`, `v/vt`, `v//vn` or
+//!   `v/vt/vn`. Indices are 1-based; a positive index may refer to an element defined
+//!   anywhere in the file (checked after the whole file is read, reported with the face's
+//!   line); a negative index counts back from the last element defined so far (`-1` is the
+//!   latest). Texture indices (`vt`) are checked the same way and then ignored. Within one
+//!   face either every corner has a `vn` or none has.
+//! - Ignored: `vt`, `vp`, `o`, `g`, `s`, `mtllib`, `usemtl`, `l`, `p`, comments (`#` to the end
+//!   of the line) and blank lines. Several objects or groups are concatenated into one mesh.
+//! - Any other statement is an error: "unsupported OBJ statement `xyz`".
+//!
+//! Lines may end in `\n` or `\r\n`. A line whose content (after its comment is removed) ends
+//! in a backslash `\` continues on the next line: the two are joined with a space, and errors
+//! are reported at the line where the statement starts. A UTF-8 byte order mark at the start
+//! of a file is skipped.
+//!
+//! # Triangles and normals
+//!
+//! Every face is split by [`triangulate`] (fan if convex, else ear clipping) into triangles
+//! that keep its winding. The normals depend on the mode:
+//!
+//! - [`NormalsMode::Auto`], face with `vn`: the file's normals; output vertices are shared by
+//!   faces that use the same (position, normal) pair.
+//! - [`NormalsMode::Smooth`], or `Auto` for a face without `vn`: the area-weighted smooth
+//!   normal [`vertex_normals`] over **all** triangles of the file (after triangulation), by
+//!   position index; output vertices are shared by position. Where that normal is undefined
+//!   (the position only touches zero-area triangles) the vertex takes the least-squares-plane
+//!   normal of the first polygon that uses it, or [`FALLBACK_NORMAL`] if that has none.
+//! - [`NormalsMode::Flat`]: each polygon's corners take the polygon's least-squares-plane
+//!   normal [`polygon_normal`] (one normal for all triangles of a polygon, even a non-planar
+//!   one), or [`FALLBACK_NORMAL`] if the polygon has no plane; no vertex is shared between
+//!   polygons (one vertex per corner).
+//!
+//! Output vertices are numbered in order of first use, face by face and corner by corner;
+//! positions no face uses are dropped. A file without faces is a valid empty mesh.
+
+use std::borrow::Cow;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use glam::{DVec3, Vec3};
+
+use super::triangulate::triangulate;
+use super::{FALLBACK_NORMAL, Mesh, NormalsMode};
+use crate::normals::{polygon_normal, vertex_normals};
+
+/// A syntax or reference error in OBJ text, at a 1-based line.
+///
+/// `message` says what was found and what was expected, e.g.
+/// ``"face corner `7//2`: position index 7 is out of range (the file has 4 positions)"``.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("line {line}: {message}")]
+pub struct ObjError {
+    /// The 1-based line where the offending statement starts.
+    pub line: usize,
+    /// What was wrong and what was expected.
+    pub message: String,
+}
+
+/// Why an OBJ file could not be loaded. Every variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum MeshError {
+    /// The file could not be opened or read.
+    #[error("cannot read mesh file {}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating system's error.
+        source: std::io::Error,
+    },
+    /// The path names a directory.
+    #[error("mesh file {} is a directory, expected a Wavefront OBJ file", path.display())]
+    IsDirectory {
+        /// The directory.
+        path: PathBuf,
+    },
+    /// The file is not UTF-8 text, or contains a NUL byte.
+    #[error(
+        "mesh file {} is not a text file (invalid UTF-8 or NUL byte at line {line}); \
+         expected a Wavefront OBJ file",
+        path.display()
+    )]
+    NotText {
+        /// The file.
+        path: PathBuf,
+        /// The 1-based line of the first bad byte.
+        line: usize,
+    },
+    /// The text is not valid OBJ (see [`ObjError`]).
+    #[error("{}:{line}: {message}", path.display())]
+    Obj {
+        /// The file.
+        path: PathBuf,
+        /// The 1-based line of the offending statement.
+        line: usize,
+        /// What was wrong and what was expected.
+        message: String,
+    },
+}
+
+/// Reads the OBJ file at `path` and builds its mesh with [`parse_obj`].
+///
+/// # Errors
+///
+/// [`MeshError::IsDirectory`] for a directory, [`MeshError::Io`] when it cannot be read,
+/// [`MeshError::NotText`] for bytes that are not UTF-8 or contain NUL (binary files), and
+/// [`MeshError::Obj`] for the errors of [`parse_obj`], each naming the file.
+pub fn load_obj(path: &Path, mode: NormalsMode) -> Result<Mesh, MeshError> {
+    if path.is_dir() {
+        return Err(MeshError::IsDirectory {
+            path: path.to_path_buf(),
+        });
+    }
+    let bytes = std::fs::read(path).map_err(|source| MeshError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let line_at = |offset: usize| 1 + bytes[..offset].iter().filter(|&&b| b == b'\n').count();
+    let text = std::str::from_utf8(&bytes).map_err(|e| MeshError::NotText {
+        path: path.to_path_buf(),
+        line: line_at(e.valid_up_to()),
+    })?;
+    if let Some(offset) = text.find('\0') {
+        return Err(MeshError::NotText {
+            path: path.to_path_buf(),
+            line: line_at(offset),
+        });
+    }
+    parse_obj(text, mode).map_err(|e| MeshError::Obj {
+        path: path.to_path_buf(),
+        line: e.line,
+        message: e.message,
+    })
+}
+
+/// One face corner: 0-based position index and, if given, 0-based texture coordinate and
+/// normal indices. Positive file indices are only range-checked once the whole file is read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+struct Corner {
+    position: u32,
+    texcoord: Option<u32>,
+    normal: Option<u32>,
+}
+
+/// A face as read, with its line for later error messages.
+struct Face {
+    line: usize,
+    corners: Vec<Corner>,
+}
+
+/// Counts of the elements defined so far, for negative (relative) indices.
+#[derive(Default)]
+struct Counts {
+    positions: usize,
+    normals: usize,
+    texcoords: usize,
+}
+
+/// Parses Wavefront OBJ `text` into one mesh, as described in the [module docs](self).
+///
+/// # Errors
+///
+/// An [`ObjError`] naming the line and what was expected, for: an unsupported statement; a
+/// `v` without exactly 3 or 4 numbers or a `vn` without exactly 3; a number that does not
+/// parse or is not finite (`nan`, `inf`, or beyond the f32 range); a zero-length `vn`; a face
+/// with fewer than 3 corners; a corner that is not `v`, `v/vt`, `v//vn` or `v/vt/vn`; an index
+/// that does not parse, is 0, or is out of range; a face mixing corners with and without
+/// `vn`; more elements than u32 indices can address.
+///
+/// ```
+/// use specula::mesh::{obj::parse_obj, NormalsMode};
+/// let mesh = parse_obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", NormalsMode::Auto).unwrap();
+/// assert_eq!(mesh.triangles, vec![[0, 1, 2]]);
+/// assert_eq!(mesh.normals, vec![glam::Vec3::Z; 3]);
+/// let err = parse_obj("v 0 0 0\nf 1 2 3\n", NormalsMode::Auto).unwrap_err();
+/// assert_eq!(err.line, 2);
+/// ```
+pub fn parse_obj(text: &str, mode: NormalsMode) -> Result<Mesh, ObjError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let mut positions: Vec<Vec3> = Vec::new();
+    let mut normals: Vec<Vec3> = Vec::new();
+    let mut faces: Vec<Face> = Vec::new();
+    let mut counts = Counts::default();
+
+    for (line, statement) in statements(text) {
+        let err = |message: String| ObjError { line, message };
+        let mut tokens = statement.split_whitespace();
+        let Some(keyword) = tokens.next() else {
+            continue;
+        };
+        let args: Vec<&str> = tokens.collect();
+        match keyword {
+            "v" => {
+                if !(args.len() == 3 || args.len() == 4) {
+                    return Err(err(format!(
+                        "`v` needs 3 numbers x y z (and optionally w), found {} value(s)",
+                        args.len()
+                    )));
+                }
+                let mut xyz = [0.0f32; 3];
+                for (k, token) in args.iter().enumerate() {
+                    let value = number(token, "v", ["x", "y", "z", "w"][k]).map_err(err)?;
+                    if let Some(slot) = xyz.get_mut(k) {
+                        *slot = value;
+                    }
+                }
+                positions.push(Vec3::from_array(xyz));
+                counts.positions += 1;
+            }
+            "vn" => {
+                if args.len() != 3 {
+                    return Err(err(format!(
+                        "`vn` needs exactly 3 numbers x y z, found {} value(s)",
+                        args.len()
+                    )));
+                }
+                let mut xyz = [0.0f64; 3];
+                for (slot, (token, axis)) in xyz.iter_mut().zip(args.iter().zip(["x", "y", "z"])) {
+                    *slot = f64::from(number(token, "vn", axis).map_err(err)?);
+                }
+                let Some(n) = DVec3::from_array(xyz).try_normalize() else {
+                    return Err(err(format!(
+                        "`vn {}` has zero length, expected a nonzero normal direction",
+                        args.join(" ")
+                    )));
+                };
+                normals.push(n.as_vec3());
+                counts.normals += 1;
+            }
+            "vt" => counts.texcoords += 1,
+            "f" => {
+                if args.len() < 3 {
+                    return Err(err(format!(
+                        "a face needs at least 3 corners, found {}",
+                        args.len()
+                    )));
+                }
+                let corners = args
+                    .iter()
+                    .map(|token| corner(token, &counts))
+                    .collect::<Result<Vec<_>, _>>()
+                    .map_err(err)?;
+                let with_normal = corners.iter().filter(|c| c.normal.is_some()).count();
+                if with_normal != 0 && with_normal != corners.len() {
+                    return Err(err(format!(
+                        "face mixes corners with and without a normal (`{}`): expected either \
+                         `v//vn` / `v/vt/vn` on every corner or on none",
+                        args.join(" ")
+                    )));
+                }
+                faces.push(Face { line, corners });
+            }
+            "vp" | "o" | "g" | "s" | "mtllib" | "usemtl" | "l" | "p" => {}
+            other => {
+                return Err(err(format!(
+                    "unsupported OBJ statement `{other}` (expected v, vn, f, or one of the \
+                     ignored vt, vp, o, g, s, mtllib, usemtl, l, p)"
+                )));
+            }
+        }
+    }
+
+    // Forward references: every index must now be in range.
+    let too_many = |what: &str, count: usize| {
+        if u32::try_from(count).is_err() {
+            Err(ObjError {
+                line: text.lines().count(),
+                message: format!("{count} {what}: more than u32 indices can address"),
+            })
+        } else {
+            Ok(())
+        }
+    };
+    too_many("positions", positions.len())?;
+    too_many("normals", normals.len())?;
+    for face in &faces {
+        for (k, c) in face.corners.iter().enumerate() {
+            // Only positive indices can be out of range here (relative ones were checked as
+            // they were read), so index + 1 is the number written in the file.
+            let check = |what: &str, index: Option<u32>, count: usize| match index {
+                Some(i) if i as usize >= count => Err(ObjError {
+                    line: face.line,
+                    message: format!(
+                        "face corner {}: {what} index {} is out of range (the file has {count} \
+                         {what}s)",
+                        k + 1,
+                        u64::from(i) + 1
+                    ),
+                }),
+                _ => Ok(()),
+            };
+            check("position", Some(c.position), positions.len())?;
+            check("texture coordinate", c.texcoord, counts.texcoords)?;
+            check("normal", c.normal, normals.len())?;
+        }
+    }
+    build(&positions, &normals, &faces, mode)
+}
+
+/// The logical lines of `text`: `(first physical line, content)`, with comments removed, CR
+/// stripped, and backslash continuations joined with a space (borrowed unless joined).
+fn statements(text: &str) -> Vec<(usize, Cow<'_, str>)> {
+    let mut out = Vec::new();
+    let mut pending: Option<(usize, String)> = None;
+    for (k, raw) in text.split('\n').enumerate() {
+        let raw = raw.strip_suffix('\r').unwrap_or(raw);
+        let content = raw.split('#').next().unwrap_or("").trim_end();
+        let (content, continues) = match content.strip_suffix('\\') {
+            Some(head) => (head, true),
+            None => (content, false),
+        };
+        match (pending.take(), continues) {
+            (None, false) => out.push((k + 1, Cow::Borrowed(content))),
+            (None, true) => pending = Some((k + 1, content.to_owned())),
+            (Some((line, mut joined)), more) => {
+                joined.push(' ');
+                joined.push_str(content);
+                if more {
+                    pending = Some((line, joined));
+                } else {
+                    out.push((line, Cow::Owned(joined)));
+                }
+            }
+        }
+    }
+    if let Some((line, joined)) = pending {
+        out.push((line, Cow::Owned(joined))); // a continuation on the last line
+    }
+    out
+}
+
+/// A finite f32 from `token`, the `axis` coordinate of statement `keyword`.
+fn number(token: &str, keyword: &str, axis: &str) -> Result<f32, String> {
+    match token.parse::<f32>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err(format!(
+            "`{keyword}` {axis} coordinate `{token}` is not finite, expected a finite number"
+        )),
+        Err(_) => Err(format!(
+            "`{keyword}` {axis} coordinate `{token}` is not a number"
+        )),
+    }
+}
+
+/// Parses one face corner `v`, `v/vt`, `v//vn` or `v/vt/vn` (indices resolved to 0-based).
+fn corner(token: &str, counts: &Counts) -> Result<Corner, String> {
+    let parts: Vec<&str> = token.split('/').collect();
+    let form_error =
+        || format!("face corner `{token}` is not of the form v, v/vt, v//vn or v/vt/vn");
+    let (v, vt, vn) = match parts.as_slice() {
+        [v] => (*v, None, None),
+        [v, vt] => (*v, Some(*vt), None),
+        [v, "", vn] => (*v, None, Some(*vn)),
+        [v, vt, vn] => (*v, Some(*vt), Some(*vn)),
+        _ => return Err(form_error()),
+    };
+    if v.is_empty() || vt == Some("") || vn == Some("") {
+        return Err(form_error());
+    }
+    let position = index(v, "position", counts.positions, token)?;
+    let texcoord = vt
+        .map(|vt| index(vt, "texture coordinate", counts.texcoords, token))
+        .transpose()?;
+    let normal = vn
+        .map(|vn| index(vn, "normal", counts.normals, token))
+        .transpose()?;
+    Ok(Corner {
+        position,
+        texcoord,
+        normal,
+    })
+}
+
+/// Resolves a 1-based or negative (relative) OBJ index of a `what` to a 0-based index.
+/// `defined` is how many have been defined so far. Positive indices are range-checked later.
+fn index(text: &str, what: &str, defined: usize, token: &str) -> Result<u32, String> {
+    let value: i64 = text
+        .parse()
+        .map_err(|_| format!("face corner `{token}`: {what} index `{text}` is not an integer"))?;
+    if value == 0 {
+        return Err(format!(
+            "face corner `{token}`: {what} index 0 is invalid (OBJ indices start at 1; negative \
+             ones count back from the last)"
+        ));
+    }
+    let resolved = if value > 0 {
+        Some(value - 1)
+    } else {
+        i64::try_from(defined)
+            .ok()
+            .and_then(|d| d.checked_add(value))
+            .filter(|&r| r >= 0)
+    };
+    let Some(resolved) = resolved else {
+        return Err(format!(
+            "face corner `{token}`: relative {what} index {value} is out of range (only \
+             {defined} {what}s defined so far)"
+        ));
+    };
+    u32::try_from(resolved).map_err(|_| {
+        format!("face corner `{token}`: {what} index {value} is too large for a u32 index")
+    })
+}
+
+/// How an output vertex is identified, for sharing between corners.
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+enum Key {
+    /// A corner with the file's normal: (position, normal).
+    FileNormal(u32, u32),
+    /// A corner with the smooth normal of its position.
+    Smooth(u32),
+}
+
+/// Builds the mesh from checked faces (all indices in range, all counts fit u32).
+fn build(
+    positions: &[Vec3],
+    normals: &[Vec3],
+    faces: &[Face],
+    mode: NormalsMode,
+) -> Result<Mesh, ObjError> {
+    // Triangulate every face once: local corner indices per face.
+    let local: Vec<Vec<[u32; 3]>> = faces
+        .iter()
+        .map(|face| {
+            let pts: Vec<Vec3> = face
+                .corners
+                .iter()
+                .map(|c| {
+                    positions
+                        .get(c.position as usize)
+                        .copied()
+                        .unwrap_or(Vec3::ZERO)
+                })
+                .collect();
+            triangulate(&pts)
+        })
+        .collect();
+    let polygon_normal_of = |face: &Face| {
+        let pts: Vec<Vec3> = face
+            .corners
+            .iter()
+            .filter_map(|c| positions.get(c.position as usize).copied())
+            .collect();
+        polygon_normal(&pts)
+    };
+
+    let mut mesh = Mesh::default();
+    let overflow = |face: &Face| ObjError {
+        line: face.line,
+        message: "more mesh vertices than u32 indices can address".to_owned(),
+    };
+
+    if mode == NormalsMode::Flat {
+        for (face, tris) in faces.iter().zip(&local) {
+            let n = polygon_normal_of(face).unwrap_or(FALLBACK_NORMAL);
+            let base = u32::try_from(mesh.positions.len()).map_err(|_| overflow(face))?;
+            u32::try_from(mesh.positions.len() + face.corners.len()).map_err(|_| overflow(face))?;
+            for c in &face.corners {
+                mesh.positions.push(
+                    positions
+                        .get(c.position as usize)
+                        .copied()
+                        .unwrap_or_default(),
+                );
+                mesh.normals.push(n);
+            }
+            mesh.triangles
+                .extend(tris.iter().map(|t| t.map(|k| base + k)));
+        }
+        return Ok(mesh);
+    }
+
+    let uses_file_normals = |face: &Face| {
+        mode == NormalsMode::Auto && face.corners.first().is_some_and(|c| c.normal.is_some())
+    };
+    // Smooth normals over all triangles of the file, by position index.
+    let smooth = if faces.iter().all(uses_file_normals) {
+        Vec::new()
+    } else {
+        let all: Vec<[u32; 3]> = faces
+            .iter()
+            .zip(&local)
+            .flat_map(|(face, tris)| {
+                tris.iter().map(|t| {
+                    t.map(|k| {
+                        face.corners
+                            .get(k as usize)
+                            .map_or(u32::MAX, |c| c.position)
+                    })
+                })
+            })
+            .collect();
+        vertex_normals(positions, &all)
+    };
+
+    let mut ids: HashMap<Key, u32> = HashMap::new();
+    for (face, tris) in faces.iter().zip(&local) {
+        let file = uses_file_normals(face);
+        let mut plane: Option<Option<Vec3>> = None; // this polygon's normal, computed lazily
+        let mut out = Vec::with_capacity(face.corners.len());
+        for c in &face.corners {
+            let key = match (file, c.normal) {
+                (true, Some(n)) => Key::FileNormal(c.position, n),
+                _ => Key::Smooth(c.position),
+            };
+            let id = match ids.get(&key) {
+                Some(&id) => id,
+                None => {
+                    let id = u32::try_from(mesh.positions.len()).map_err(|_| overflow(face))?;
+                    let normal = match key {
+                        Key::FileNormal(_, n) => normals.get(n as usize).copied(),
+                        Key::Smooth(p) => smooth.get(p as usize).copied().flatten(),
+                    };
+                    let normal = normal.unwrap_or_else(|| {
+                        plane
+                            .get_or_insert_with(|| polygon_normal_of(face))
+                            .unwrap_or(FALLBACK_NORMAL)
+                    });
+                    mesh.positions.push(
+                        positions
+                            .get(c.position as usize)
+                            .copied()
+                            .unwrap_or_default(),
+                    );
+                    mesh.normals.push(normal);
+                    ids.insert(key, id);
+                    id
+                }
+            };
+            out.push(id);
+        }
+        mesh.triangles.extend(
+            tris.iter()
+                .map(|t| t.map(|k| out.get(k as usize).copied().unwrap_or(0))),
+        );
+    }
+    Ok(mesh)
+}
