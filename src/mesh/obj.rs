@@ -541,3 +541,287 @@ fn build(
     }
     Ok(mesh)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::normals::triangle_normal;
+
+    fn parse(text: &str) -> Mesh {
+        let mesh = parse_obj(text, NormalsMode::Auto).unwrap();
+        assert_eq!(mesh.validate(), Ok(()));
+        mesh
+    }
+
+    fn error_line(text: &str) -> (usize, String) {
+        let e = parse_obj(text, NormalsMode::Auto).unwrap_err();
+        (e.line, e.message)
+    }
+
+    /// A unit square in z = 0, counter-clockwise seen from +Z.
+    const SQUARE: &str = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n";
+
+    #[test]
+    fn every_corner_form_gives_the_same_triangles() {
+        let normals = "vn 0 0 1\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n";
+        for face in [
+            "f 1 2 3 4",
+            "f 1/1 2/2 3/3 4/4",
+            "f 1//1 2//1 3//1 4//1",
+            "f 1/1/1 2/2/1 3/3/1 4/4/1",
+        ] {
+            let mesh = parse(&format!("{SQUARE}{normals}{face}\n"));
+            assert_eq!(mesh.triangles, vec![[0, 1, 2], [0, 2, 3]], "{face}");
+            assert_eq!(mesh.positions[2], Vec3::new(1.0, 1.0, 0.0), "{face}");
+            assert_eq!(mesh.normals, vec![Vec3::Z; 4], "{face}");
+        }
+    }
+
+    #[test]
+    fn auto_uses_the_files_normals_normalized_and_shares_by_position_and_normal() {
+        // Two triangles on the same positions, each with its own (non-geometric) normal.
+        let text = format!("{SQUARE}vn 0 3 4\nvn 1 0 0\nf 1//1 2//1 3//1\nf 1//2 3//2 4//2\n");
+        let mesh = parse(&text);
+        // Positions 1 and 3 are used with two different normals: 6 vertices.
+        assert_eq!(mesh.positions.len(), 6);
+        assert_eq!(mesh.triangles, vec![[0, 1, 2], [3, 4, 5]]);
+        assert_eq!(mesh.normals[0], Vec3::new(0.0, 0.6, 0.8));
+        assert_eq!(mesh.normals[3], Vec3::X);
+        // The same (position, normal) pair in two faces is one vertex.
+        let text = format!("{SQUARE}vn 0 0 1\nf 1//1 2//1 3//1\nf 1//1 3//1 4//1\n");
+        let mesh = parse(&text);
+        assert_eq!(mesh.positions.len(), 4);
+        assert_eq!(mesh.triangles, vec![[0, 1, 2], [0, 2, 3]]);
+    }
+
+    #[test]
+    fn negative_indices_count_back_from_the_latest_element() {
+        let text = "v 9 9 9\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 -1\nvn 0 0 1\nf -3//-1 -2//-1 -1//-1\n\
+                    v 5 5 5\nf -4 -3 -1\n";
+        let mesh = parse(text);
+        assert_eq!(mesh.triangle_count(), 2);
+        let [a, b, c] = mesh.triangles[0].map(|i| mesh.positions[i as usize]);
+        assert_eq!([a, b, c], [Vec3::ZERO, Vec3::X, Vec3::Y]);
+        assert_eq!(mesh.normals[0], Vec3::Z);
+        let [a, b, c] = mesh.triangles[1].map(|i| mesh.positions[i as usize]);
+        assert_eq!([a, b, c], [Vec3::ZERO, Vec3::X, Vec3::splat(5.0)]);
+    }
+
+    #[test]
+    fn positive_indices_may_refer_forward() {
+        let mesh = parse("f 1 2 3\nv 0 0 0\nv 1 0 0\nv 0 1 0\n");
+        assert_eq!(mesh.triangles, vec![[0, 1, 2]]);
+        assert_eq!(mesh.normals[1], Vec3::Z);
+    }
+
+    #[test]
+    fn crlf_comments_groups_and_ignored_statements() {
+        let text = "# a comment\r\nmtllib x.mtl\r\no first\r\ng a b\r\nusemtl red\r\ns 1\r\n\
+                    v 0 0 0 1.0\r\nv 1 0 0   # trailing comment\r\nv 0 1 0\r\nvt 0.5 0.5\r\n\
+                    vp 0.1\r\n\r\n   \r\nf 1 2 3\r\nl 1 2\r\np 1\r\no second\r\ns off\r\n\
+                    v 0 0 1\r\nf 1 3 4\r\n";
+        let mesh = parse(text);
+        assert_eq!(mesh.triangle_count(), 2);
+        assert_eq!(mesh.positions.len(), 4);
+        assert_eq!(mesh.triangles, vec![[0, 1, 2], [0, 2, 3]]);
+        // The line numbers of errors count CRLF lines too.
+        assert_eq!(error_line("v 0 0 0\r\n\r\nbogus 1\r\n").0, 3);
+    }
+
+    #[test]
+    fn a_backslash_continues_the_statement_on_the_next_line() {
+        let mesh = parse("v 0 0 \\\n 0\nv 1 0 0\nv 0 1 0\nf 1 \\\n2 \\\r\n3\n");
+        assert_eq!(mesh.triangles, vec![[0, 1, 2]]);
+        // An error in a continued statement is reported at its first line.
+        let (line, message) = error_line("v 0 0 0\nv 1 \\\n0 x\n");
+        assert_eq!(line, 2);
+        assert!(message.contains("`x`"), "{message}");
+    }
+
+    #[test]
+    fn a_file_without_faces_is_an_empty_mesh() {
+        assert_eq!(parse(""), Mesh::default());
+        assert_eq!(parse("# nothing\nv 1 2 3\nvn 0 1 0\n"), Mesh::default());
+    }
+
+    #[test]
+    fn concave_faces_are_ear_clipped() {
+        // An L-shaped hexagon starting at (2, 0): the fan would cover the notch.
+        let text = "v 2 0 0\nv 2 1 0\nv 1 1 0\nv 1 2 0\nv 0 2 0\nv 0 0 0\nf 1 2 3 4 5 6\n";
+        for mode in [NormalsMode::Auto, NormalsMode::Smooth, NormalsMode::Flat] {
+            let mesh = parse_obj(text, mode).unwrap();
+            assert_eq!(mesh.triangle_count(), 4);
+            let mut area = 0.0;
+            for t in &mesh.triangles {
+                let [a, b, c] = t.map(|i| mesh.positions[i as usize]);
+                assert_eq!(triangle_normal(a, b, c), Some(Vec3::Z), "{t:?}");
+                area += (b - a).cross(c - a).z / 2.0;
+                // No triangle's centroid lies in the notch (x > 1 and y > 1).
+                let g = (a + b + c) / 3.0;
+                assert!(!(g.x > 1.0 && g.y > 1.0), "{t:?} covers the notch");
+            }
+            assert!((area - 3.0).abs() < 1e-6);
+            assert!(mesh.normals.iter().all(|&n| n == Vec3::Z));
+        }
+    }
+
+    #[test]
+    fn smooth_normals_are_area_weighted_over_the_whole_file() {
+        // Two faces folded along the x axis: a 1x1 triangle facing +Z and a 1x2 one facing +Y.
+        let text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 -2\nvn 1 0 0\nf 1//1 2//1 3//1\nf 1 2 4\n";
+        let smooth = parse_obj(text, NormalsMode::Smooth).unwrap();
+        assert_eq!(smooth.positions.len(), 4, "shared by position");
+        // Weights: x cross y = +Z (area-weight 1), x cross -2z = 2 (+Y) (weight 2).
+        let shared = Vec3::new(0.0, 2.0, 1.0).normalize();
+        assert!((smooth.normals[0] - shared).length() < 1e-6);
+        assert!((smooth.normals[1] - shared).length() < 1e-6);
+        assert_eq!(smooth.normals[2], Vec3::Z);
+        assert_eq!(smooth.normals[3], Vec3::Y);
+        // Auto: the face with vn keeps the file's normal, the other face is smooth and
+        // shares no vertex with it (different keys).
+        let auto = parse(text);
+        assert_eq!(auto.positions.len(), 6);
+        assert_eq!(&auto.normals[..3], &[Vec3::X; 3]);
+        assert_eq!(auto.triangles, vec![[0, 1, 2], [3, 4, 5]]);
+        assert!((auto.normals[3] - shared).length() < 1e-6);
+        assert!((auto.normals[4] - shared).length() < 1e-6);
+        assert_eq!(auto.normals[5], Vec3::Y);
+    }
+
+    #[test]
+    fn a_vertex_without_a_smooth_normal_takes_its_polygons_normal() {
+        // A square in y = 0 facing +Y with a collinear point B on its first edge; the fan's
+        // first triangle (A, B, C) is degenerate and B touches nothing else.
+        let text = "v 0 0 0\nv 0 0 1\nv 0 0 2\nv 2 0 2\nv 2 0 0\nf 1 2 3 4 5\n";
+        let mesh = parse(text);
+        assert_eq!(mesh.triangles, vec![[0, 1, 2], [0, 2, 3], [0, 3, 4]]);
+        assert_eq!(mesh.normals[1], Vec3::Y);
+        // A face with no plane at all falls back to +Z.
+        let mesh = parse("v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n");
+        assert_eq!(mesh.normals, vec![FALLBACK_NORMAL; 3]);
+    }
+
+    #[test]
+    fn flat_gives_every_polygon_its_least_squares_plane_normal() {
+        // A non-planar quad: z = +-0.1 alternating. Its least-squares plane is z = 0 (normal
+        // +Z), while its two fan triangles tilt in different directions.
+        let text =
+            "v 0 0 0.1\nv 1 0 -0.1\nv 1 1 0.1\nv 0 1 -0.1\nvn 1 0 0\nf 1//1 2//1 3//1 4//1\n";
+        let mesh = parse_obj(text, NormalsMode::Flat).unwrap();
+        assert_eq!(mesh.triangle_count(), 2);
+        let expected = polygon_normal(&mesh.positions).unwrap();
+        assert!((expected - Vec3::Z).length() < 1e-6);
+        assert_eq!(mesh.normals, vec![expected; 4]);
+        let [a, b, c] = mesh.triangles[0].map(|i| mesh.positions[i as usize]);
+        let [d, e, f] = mesh.triangles[1].map(|i| mesh.positions[i as usize]);
+        let (n0, n1) = (
+            triangle_normal(a, b, c).unwrap(),
+            triangle_normal(d, e, f).unwrap(),
+        );
+        assert!(
+            (n0 - n1).length() > 0.1,
+            "the triangles themselves differ: {n0} {n1}"
+        );
+        // Two quads sharing an edge share no vertex in flat mode.
+        let two = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 1 0 -1\nv 1 1 -1\nf 1 2 3 4\nf 2 5 6 3\n";
+        let mesh = parse_obj(two, NormalsMode::Flat).unwrap();
+        assert_eq!(mesh.positions.len(), 8);
+        assert_eq!(
+            mesh.triangles,
+            vec![[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]]
+        );
+        assert_eq!(&mesh.normals[..4], &[Vec3::Z; 4]);
+        assert_eq!(&mesh.normals[4..], &[Vec3::X; 4]);
+        assert_eq!(mesh.validate(), Ok(()));
+    }
+
+    #[test]
+    fn statement_errors_name_the_line_and_what_was_expected() {
+        let cases: &[(&str, usize, &str)] = &[
+            ("v 0 0 0\nfoo 1 2\n", 2, "unsupported OBJ statement `foo`"),
+            ("\n\ncurv 0 1\n", 3, "`curv`"),
+            ("v 1 2\n", 1, "3 numbers"),
+            ("v 1 2 3 4 5\n", 1, "found 5"),
+            ("v 1 abc 3\n", 1, "`abc` is not a number"),
+            ("v 1 2 3 w\n", 1, "w coordinate `w`"),
+            ("v 1 nan 3\n", 1, "`nan` is not finite"),
+            ("v inf 0 0\n", 1, "not finite"),
+            ("v 0 0 1e39\n", 1, "`1e39` is not finite"),
+            ("vn 0 0\n", 1, "exactly 3 numbers"),
+            ("vn 0 0 1 1\n", 1, "exactly 3 numbers"),
+            ("vn 0 -inf 0\n", 1, "not finite"),
+            ("# c\nvn 0 0 0\n", 2, "zero length"),
+            ("vn 0.0 -0.0 0e5\n", 1, "zero length"),
+        ];
+        for &(text, line, needle) in cases {
+            let (got, message) = error_line(text);
+            assert_eq!(got, line, "{text:?}: {message}");
+            assert!(message.contains(needle), "{text:?}: {message}");
+        }
+    }
+
+    #[test]
+    fn face_errors_name_the_line_and_the_token() {
+        let v = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\n"; // lines 1-4
+        let cases: &[(&str, usize, &str)] = &[
+            ("f 1 2\n", 5, "at least 3 corners, found 2"),
+            ("f\n", 5, "found 0"),
+            ("f 1 2 0\n", 5, "`0`: position index 0 is invalid"),
+            (
+                "f 1 2 4\n",
+                5,
+                "position index 4 is out of range (the file has 3 positions)",
+            ),
+            (
+                "f 1 2 -4\n",
+                5,
+                "relative position index -4 is out of range",
+            ),
+            ("f 1 2 1.5\n", 5, "`1.5` is not an integer"),
+            ("f 1 2 x\n", 5, "index `x` is not an integer"),
+            ("f 1 2 99999999999999999999\n", 5, "not an integer"),
+            ("f 1 2 9999999999\n", 5, "too large"),
+            ("f 1//1 2//1 3//2\n", 5, "normal index 2 is out of range"),
+            ("f 1//1 2//1 3//0\n", 5, "normal index 0 is invalid"),
+            ("f 1//1 2//1 3//-2\n", 5, "relative normal index -2"),
+            (
+                "f 1/1 2/1 3/1\n",
+                5,
+                "texture coordinate index 1 is out of range",
+            ),
+            (
+                "f 1//1 2//1 3\n",
+                5,
+                "mixes corners with and without a normal",
+            ),
+            ("f 1/2/3/4 2 3\n", 5, "`1/2/3/4` is not of the form"),
+            ("f 1/ 2 3\n", 5, "`1/` is not of the form"),
+            ("f /1 2 3\n", 5, "`/1` is not of the form"),
+            ("f 1// 2 3\n", 5, "`1//` is not of the form"),
+            (
+                "f 1 2 3\nf 1 2 3 7\n",
+                6,
+                "position index 7 is out of range",
+            ),
+        ];
+        for &(face, line, needle) in cases {
+            let text = format!("{v}{face}");
+            let (got, message) = error_line(&text);
+            assert_eq!(got, line, "{face:?}: {message}");
+            assert!(message.contains(needle), "{face:?}: {message}");
+        }
+        // A forward reference that is never defined is reported at the face's line.
+        let (line, message) = error_line("v 0 0 0\nf 1 2 3\nv 1 0 0\n");
+        assert_eq!(line, 2);
+        assert!(message.contains("index 3 is out of range (the file has 2 positions)"));
+    }
+
+    #[test]
+    fn error_display_is_line_then_message() {
+        let e = parse_obj("x\n", NormalsMode::Auto).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("line 1: unsupported OBJ statement `x`")
+        );
+    }
+}
