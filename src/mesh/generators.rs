@@ -308,8 +308,8 @@ impl Torus {
         if minor_radius >= major_radius {
             return Err(GeneratorError::OutOfRange {
                 key: "minor_radius",
-                value: minor_radius.to_string(),
-                expected: format!("a number below major_radius = {major_radius} (a ring torus)"),
+                value: format!("{minor_radius:?}"),
+                expected: format!("a number below major_radius = {major_radius:?} (a ring torus)"),
             });
         }
         check_count("slices", slices, 3)?;
@@ -602,7 +602,7 @@ struct RawCylinder {
     slices: u32,
     #[serde(default = "one_count", deserialize_with = "stacks_1")]
     stacks: u32,
-    #[serde(default = "yes")]
+    #[serde(default = "yes", deserialize_with = "caps")]
     caps: bool,
 }
 
@@ -797,7 +797,7 @@ fn check_size(key: &'static str, value: f64) -> Result<(), GeneratorError> {
     } else {
         Err(GeneratorError::OutOfRange {
             key,
-            value: value.to_string(),
+            value: format!("{value:?}"),
             expected: format!("a finite number > 0 and <= {MAX_SIZE:e}"),
         })
     }
@@ -904,6 +904,25 @@ fn plane_size<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
 }
 fn plane_subdivisions<'de, D: Deserializer<'de>>(d: D) -> Result<[u32; 2], D::Error> {
     d.deserialize_any(PairVisitor(CountVisitor("subdivisions", 1)))
+}
+
+fn caps<'de, D: Deserializer<'de>>(d: D) -> Result<bool, D::Error> {
+    d.deserialize_any(BoolVisitor("caps"))
+}
+
+/// Accepts a TOML boolean, naming `self.0` in errors.
+struct BoolVisitor(&'static str);
+
+impl Visitor<'_> for BoolVisitor {
+    type Value = bool;
+
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        write!(f, "true or false for `{}`", self.0)
+    }
+
+    fn visit_bool<E: de::Error>(self, v: bool) -> Result<bool, E> {
+        Ok(v)
+    }
 }
 
 /// Accepts a TOML integer or float that is finite and > 0, naming `self.0` in errors.
@@ -1018,5 +1037,273 @@ impl<'de, V: Visitor<'de>> de::DeserializeSeed<'de> for Seed<V> {
 
     fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<V::Value, D::Error> {
         d.deserialize_any(self.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::normals::triangle_normal;
+    use std::f64::consts::{PI, TAU};
+
+    fn corners(mesh: &Mesh, t: [u32; 3]) -> [Vec3; 3] {
+        t.map(|i| mesh.positions[i as usize])
+    }
+
+    fn total_area(mesh: &Mesh) -> f64 {
+        mesh.triangles
+            .iter()
+            .map(|&t| {
+                let [a, b, c] = corners(mesh, t).map(Vec3::as_dvec3);
+                (b - a).cross(c - a).length() / 2.0
+            })
+            .sum()
+    }
+
+    #[test]
+    fn sphere_has_the_spec_layout() {
+        let (slices, stacks, r) = (4u32, 3u32, 2.0);
+        let mesh = Sphere::new(r, slices, stacks).unwrap().build();
+        assert_eq!(mesh.validate(), Ok(()));
+        assert_eq!(mesh.positions.len(), 4 * 5);
+        // slices (2 stacks - 2) = 4 * 4.
+        assert_eq!(mesh.triangle_count(), 16);
+        // First the (a, b, c) of rows 0 and 1, then the (a, c, d) of rows 1 and 2; vertex
+        // (i, j) is i * 5 + j.
+        assert_eq!(&mesh.triangles[..3], &[[0, 5, 6], [1, 6, 7], [2, 7, 8]]);
+        assert_eq!(mesh.triangles[4], [5, 10, 11]);
+        assert_eq!(mesh.triangles[8], [5, 11, 6]);
+        assert_eq!(mesh.triangles[15], [13, 19, 14]);
+        // Vertex (1, 1): t = pi/3, f = pi/2 -> r (sin t, cos t, 0).
+        let p = mesh.positions[6];
+        let expected = Vec3::new(2.0 * (PI / 3.0).sin() as f32, 1.0, 0.0);
+        assert!((p - expected).length() < 1e-6, "{p}");
+        // Poles and seam.
+        assert!((mesh.positions[0] - Vec3::new(0.0, 2.0, 0.0)).length() < 1e-6);
+        assert!((mesh.positions[19] - Vec3::new(0.0, -2.0, 0.0)).length() < 1e-6);
+        assert!((mesh.positions[5] - mesh.positions[9]).length() < 1e-6);
+        assert_eq!(mesh.normals[0], Vec3::Y);
+    }
+
+    #[test]
+    fn sphere_counts_match_the_formula_and_the_harness() {
+        // The perf scenes' spheres: 28 spheres + a 2-triangle quad (README of the harness).
+        let s = Sphere::new(1.0, 60, 31).unwrap();
+        assert_eq!(28 * s.triangle_count() + 2, 100_802);
+        let s = Sphere::new(1.0, 18, 11).unwrap();
+        assert_eq!(28 * s.triangle_count() + 2, 10_082);
+        let default = Generator::Sphere(Sphere::default());
+        assert_eq!(default.triangle_count(), 32 * 30);
+        for mode in [NormalsMode::Auto, NormalsMode::Smooth, NormalsMode::Flat] {
+            assert_eq!(default.build(mode).triangle_count(), 960);
+        }
+    }
+
+    #[test]
+    fn sphere_is_counter_clockwise_from_outside_with_du_cross_dv_normals() {
+        let (slices, stacks, r) = (7u32, 5u32, 1.5);
+        let mesh = Sphere::new(r, slices, stacks).unwrap().build();
+        for &t in &mesh.triangles {
+            let [a, b, c] = corners(&mesh, t);
+            let n = triangle_normal(a, b, c).expect("no degenerate triangle at the poles");
+            assert!(n.dot((a + b + c) / 3.0) > 0.0, "{t:?} faces inward");
+        }
+        for i in 0..=stacks {
+            for j in 0..=slices {
+                let k = (i * (slices + 1) + j) as usize;
+                let (t, f) = (
+                    PI * f64::from(i) / f64::from(stacks),
+                    TAU * f64::from(j) / 7.0,
+                );
+                let dt = r * DVec3::new(t.cos() * f.sin(), -t.sin(), t.cos() * f.cos());
+                let df = r * DVec3::new(t.sin() * f.cos(), 0.0, -t.sin() * f.sin());
+                let n = mesh.normals[k];
+                assert!((n - mesh.positions[k] / r as f32).length() < 1e-6);
+                // At the poles df vanishes (in f64 at the south pole only nearly: sin(pi) is
+                // 1e-16, and du x dv still has the right direction there).
+                let expected = parametric_normal_from_partials(dt.as_vec3(), df.as_vec3());
+                assert!(expected.is_some() || i == 0 || i == stacks, "({i}, {j})");
+                if let Some(expected) = expected {
+                    assert!((n - expected).length() < 1e-6, "({i}, {j}): {n} {expected}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn torus_is_outward_counter_clockwise_and_its_normals_point_away_from_the_tube() {
+        let (big, small) = (1.0f32, 0.25f32);
+        let torus = Torus::new(f64::from(big), f64::from(small), 12, 8).unwrap();
+        let mesh = torus.build();
+        assert_eq!(mesh.validate(), Ok(()));
+        assert_eq!(mesh.positions.len(), 13 * 9);
+        assert_eq!(mesh.triangle_count(), 2 * 12 * 8);
+        assert_eq!(Generator::Torus(torus).triangle_count(), 192);
+        let tube_center = |p: Vec3| Vec3::new(p.x, 0.0, p.z).normalize() * big;
+        for (p, n) in mesh.positions.iter().zip(&mesh.normals) {
+            assert!(((*p - tube_center(*p)).length() - small).abs() < 1e-6);
+            assert!(
+                (*n - (*p - tube_center(*p)) / small).length() < 1e-5,
+                "{p} {n}"
+            );
+        }
+        for &t in &mesh.triangles {
+            let [a, b, c] = corners(&mesh, t);
+            let g = (a + b + c) / 3.0;
+            let n = triangle_normal(a, b, c).unwrap();
+            assert!(n.dot(g - tube_center(g)) > 0.0, "{t:?} faces into the tube");
+        }
+        // Vertex (0, 0) is the top of the tube at f = 0: (0, r, R).
+        assert!((mesh.positions[0] - Vec3::new(0.0, small, big)).length() < 1e-6);
+        assert_eq!(mesh.normals[0], Vec3::Y);
+        // The area approaches 4 pi^2 R r from below.
+        let fine = Torus::new(1.0, 0.25, 200, 100).unwrap().build();
+        let exact = 4.0 * PI * PI * 0.25;
+        let area = total_area(&fine);
+        assert!(area < exact && area > 0.999 * exact, "{area} vs {exact}");
+    }
+
+    #[test]
+    fn plane_is_a_subdivided_rectangle_facing_up() {
+        let plane = Plane::new([3.0, 1.0], [3, 2]).unwrap();
+        let mesh = plane.build();
+        assert_eq!(mesh.validate(), Ok(()));
+        assert_eq!(mesh.positions.len(), 4 * 3);
+        assert_eq!(mesh.triangle_count(), 2 * 3 * 2);
+        assert_eq!(Generator::Plane(plane).triangle_count(), 12);
+        assert_eq!(mesh.positions[0], Vec3::new(-1.5, 0.0, -0.5));
+        assert_eq!(mesh.positions[1], Vec3::new(-0.5, 0.0, -0.5));
+        assert_eq!(mesh.positions[4], Vec3::new(-1.5, 0.0, 0.0));
+        assert_eq!(mesh.positions[11], Vec3::new(1.5, 0.0, 0.5));
+        assert_eq!(mesh.triangles[0], [0, 4, 5]);
+        assert_eq!(mesh.triangles[6], [0, 5, 1]);
+        assert!(mesh.normals.iter().all(|&n| n == Vec3::Y));
+        for &t in &mesh.triangles {
+            let [a, b, c] = corners(&mesh, t);
+            assert_eq!(triangle_normal(a, b, c), Some(Vec3::Y), "{t:?}");
+        }
+        assert!((total_area(&mesh) - 3.0).abs() < 1e-9);
+        // The default is the harness's quad: [-1, 1]^2, 2 triangles.
+        let quad = Plane::default().build();
+        assert_eq!(quad.triangle_count(), 2);
+        assert_eq!(quad.positions[3], Vec3::new(1.0, 0.0, 1.0));
+    }
+
+    #[test]
+    fn cube_has_six_outward_faces() {
+        let mesh = Cube::new(2.0).unwrap().build();
+        assert_eq!(mesh.validate(), Ok(()));
+        assert_eq!(mesh.positions.len(), 24);
+        assert_eq!(mesh.triangle_count(), 12);
+        assert!(mesh.positions.iter().all(|p| p.abs() == Vec3::ONE));
+        for &t in &mesh.triangles {
+            let [a, b, c] = corners(&mesh, t);
+            let n = triangle_normal(a, b, c).unwrap();
+            assert!(t.iter().all(|&i| mesh.normals[i as usize] == n), "{t:?}");
+            // Outward: the face normal is the direction of the face's center.
+            assert_eq!((a + b + c - n * 3.0).dot(n), 0.0, "{t:?}");
+        }
+        let mut seen: Vec<Vec3> = mesh.normals.clone();
+        seen.dedup();
+        assert_eq!(
+            seen,
+            vec![Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z]
+        );
+        assert!((total_area(&mesh) - 24.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn cylinder_side_is_radial_and_caps_face_up_and_down() {
+        let (r, h, slices, stacks) = (0.5f32, 2.0f32, 6u32, 2u32);
+        let cyl = Cylinder::new(f64::from(r), f64::from(h), slices, stacks, true).unwrap();
+        let mesh = cyl.build();
+        assert_eq!(mesh.validate(), Ok(()));
+        assert_eq!(mesh.triangle_count(), 2 * 6 * 2 + 2 * 6);
+        assert_eq!(Generator::Cylinder(cyl).triangle_count(), 36);
+        assert_eq!(mesh.positions.len(), 7 * 3 + 2 * 7);
+        let side = (slices + 1) * (stacks + 1);
+        for (k, (p, n)) in mesh.positions.iter().zip(&mesh.normals).enumerate() {
+            assert!(p.y.abs() <= h / 2.0);
+            if (k as u32) < side {
+                let radial = Vec3::new(p.x, 0.0, p.z) / r;
+                assert!((*n - radial).length() < 1e-6, "{k}: {n} vs {radial}");
+            } else {
+                assert_eq!(*n, Vec3::Y * p.y.signum());
+                assert_eq!(p.y.abs(), h / 2.0);
+            }
+        }
+        let mut cap_area = 0.0;
+        for &t in &mesh.triangles {
+            let [a, b, c] = corners(&mesh, t);
+            let n = triangle_normal(a, b, c).unwrap();
+            // A side triangle spans 60 degrees: its normal is within 60 degrees of each
+            // vertex normal (0.5 = cos 60); a reversed one would be opposite.
+            for &i in &t {
+                assert!(
+                    n.dot(mesh.normals[i as usize]) > 0.5,
+                    "{t:?} runs the wrong way"
+                );
+            }
+            if t[0] >= side {
+                cap_area += f64::from((b - a).cross(c - a).length()) / 2.0;
+            }
+        }
+        // Two regular hexagons of circumradius r: 2 * (6/2) r^2 sin(60 deg).
+        let expected = 2.0 * 3.0 * 0.25 * (PI / 3.0).sin();
+        assert!((cap_area - expected).abs() < 1e-6);
+        let open = Cylinder::new(0.5, 1.0, 5, 1, false).unwrap();
+        assert_eq!(open.build().triangle_count(), 10);
+        assert_eq!(open.triangle_count(), 10);
+    }
+
+    #[test]
+    fn flat_mode_flattens_the_analytic_mesh() {
+        for g in [
+            Generator::Sphere(Sphere::new(1.0, 5, 4).unwrap()),
+            Generator::Torus(Torus::default()),
+            Generator::Plane(Plane::default()),
+            Generator::Cube(Cube::default()),
+            Generator::Cylinder(Cylinder::default()),
+        ] {
+            let smooth = g.build(NormalsMode::Smooth);
+            assert_eq!(g.build(NormalsMode::Auto), smooth);
+            let flat = g.build(NormalsMode::Flat);
+            assert_eq!(flat, smooth.flatten());
+            assert_eq!(flat.triangle_count() as u64, g.triangle_count());
+            assert_eq!(flat.positions.len(), 3 * flat.triangle_count());
+            assert_eq!(flat.validate(), Ok(()));
+        }
+    }
+
+    #[test]
+    fn constructors_reject_bad_values() {
+        assert!(Sphere::new(0.0, 32, 16).is_err());
+        assert!(Sphere::new(f64::NAN, 32, 16).is_err());
+        assert!(Sphere::new(1.0, 2, 16).is_err());
+        assert!(Sphere::new(1.0, 3, 1).is_err());
+        assert!(Sphere::new(1e31, 3, 2).is_err());
+        let e = Sphere::new(1.0, 4000, 1002).unwrap_err();
+        assert_eq!(
+            e,
+            GeneratorError::TooManyTriangles {
+                generator: "sphere",
+                counts: "slices = 4000, stacks = 1002".into(),
+                triangles: 4000 * 2002,
+                max: MAX_GENERATED_TRIANGLES,
+            }
+        );
+        // Exactly at the limit is fine: 4000 * (2 * 1001 - 2) = 8e6.
+        assert_eq!(
+            Sphere::new(1.0, 4000, 1001).unwrap().triangle_count(),
+            8_000_000
+        );
+        assert!(Torus::new(1.0, 1.0, 8, 8).is_err());
+        assert!(Torus::new(1.0, 0.0, 8, 8).is_err());
+        assert!(Plane::new([1.0, -1.0], [1, 1]).is_err());
+        assert!(Plane::new([1.0, 1.0], [0, 1]).is_err());
+        assert!(Plane::new([1.0, 1.0], [2000, 2001]).is_err());
+        assert!(Cube::new(f64::INFINITY).is_err());
+        assert!(Cylinder::new(1.0, 1.0, 3, 0, true).is_err());
+        assert!(Cylinder::new(1.0, 1.0, MAX_SEGMENTS, MAX_SEGMENTS, true).is_err());
     }
 }

@@ -8,7 +8,7 @@
 //! `scene-v1.md` ("Meshes") requires.
 //!
 //! Normals come from [`crate::normals`] only: face normals are
-//! [`triangle_normal`](crate::normals::triangle_normal), polygon normals are the least-squares
+//! [`triangle_normal`], polygon normals are the least-squares
 //! plane's [`polygon_normal`](crate::normals::polygon_normal), smooth normals are the
 //! area-weighted [`vertex_normals`](crate::normals::vertex_normals) and generator normals are
 //! `du x dv` of their parametrization

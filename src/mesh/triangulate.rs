@@ -11,7 +11,8 @@
 //! [`triangle_normal`](crate::normals::triangle_normal) on the side of `n`.
 //!
 //! All 2-D arithmetic is in f64 relative to the centroid; the input is f32, so the only
-//! tolerance needed is for the f32 rounding of the input ([`COLLINEAR_SINE`]).
+//! tolerance needed is for the f32 rounding of the input: a turn whose sine is within four f32
+//! epsilons of zero counts as straight.
 
 use glam::{DVec2, DVec3, Vec3};
 
