@@ -286,9 +286,9 @@ pub fn parse_obj(text: &str, mode: NormalsMode) -> Result<Mesh, ObjError> {
                 Some(i) if i as usize >= count => Err(ObjError {
                     line: face.line,
                     message: format!(
-                        "face corner {}: {what} index {} is out of range (the file has {count} \
+                        "face corner `{}`: {what} index {} is out of range (the file has {count} \
                          {what}s)",
-                        k + 1,
+                        corner_token(text, face.line, k),
                         u64::from(i) + 1
                     ),
                 }),
@@ -332,6 +332,16 @@ fn statements(text: &str) -> Vec<(usize, Cow<'_, str>)> {
         out.push((line, Cow::Owned(joined))); // a continuation on the last line
     }
     out
+}
+
+/// The text of corner `k` (0-based) of the face statement starting at `line`, for error
+/// messages (faces do not keep their text: this re-reads it on the error path only).
+fn corner_token(text: &str, line: usize, k: usize) -> String {
+    statements(text)
+        .into_iter()
+        .find(|(l, _)| *l == line)
+        .and_then(|(_, statement)| statement.split_whitespace().nth(k + 1).map(str::to_owned))
+        .unwrap_or_else(|| format!("#{}", k + 1))
 }
 
 /// A finite f32 from `token`, the `axis` coordinate of statement `keyword`.
@@ -799,9 +809,14 @@ mod tests {
             ("f /1 2 3\n", 5, "`/1` is not of the form"),
             ("f 1// 2 3\n", 5, "`1//` is not of the form"),
             (
-                "f 1 2 3\nf 1 2 3 7\n",
+                "f 1 2 3\nf 1 2 3 7/1\n",
                 6,
-                "position index 7 is out of range",
+                "`7/1`: position index 7 is out of range",
+            ),
+            (
+                "f 1//1 \\\n 2//1 3//9\n",
+                5,
+                "`3//9`: normal index 9 is out of range",
             ),
         ];
         for &(face, line, needle) in cases {

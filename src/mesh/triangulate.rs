@@ -78,6 +78,9 @@ pub fn triangulate(points: &[Vec3]) -> Vec<[u32; 3]> {
     if n < 3 || u32::try_from(n).is_err() {
         return Vec::new();
     }
+    if n == 3 {
+        return vec![[0, 1, 2]]; // a triangle is its own fan (degenerate or not)
+    }
     let Some(normal) = polygon_normal(points) else {
         return fan(n);
     };
