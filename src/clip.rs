@@ -83,8 +83,8 @@ impl GuardBand {
         let d = self.distances(c);
         let mut code = 0u8;
         for (i, di) in d.iter().enumerate() {
-            // `!(d >= 0)` is true for NaN too.
-            if !(*di >= 0.0) {
+            // Outside, or NaN (which compares as neither).
+            if di.partial_cmp(&0.0).is_none_or(|o| o.is_lt()) {
                 code |= 1 << i;
             }
         }

@@ -21,7 +21,7 @@ pub const MAX_COORD: f32 = 32768.0;
 /// # Guarantees
 /// Built by [`Fixed::from_pixels`], which rejects values outside `[-MAX_COORD, MAX_COORD]` and
 /// non-finite ones, so every arithmetic on it in setup and rasterization is overflow-free.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct Fixed(i32);
 
 impl Fixed {

@@ -9,6 +9,8 @@ use std::path::Path;
 
 use glam::Vec3;
 
+use crate::bin::{TILE_SIZE, TileGrid};
+
 /// The sRGB transfer function (IEC 61966-2-1) of a linear value in `[0, 1]`.
 #[inline]
 #[must_use]
@@ -28,6 +30,21 @@ pub fn quantize(c: f32, srgb: bool) -> u8 {
     let c = if c.is_nan() { 0.0 } else { c.clamp(0.0, 1.0) };
     let c = if srgb { srgb_encode(c) } else { c };
     (c * 255.0 + 0.5) as u8
+}
+
+/// An 8-bit RGB pixel packed as `r | g << 8 | b << 16 | 255 << 24`: the tiles' pixel format
+/// (one 32-bit store per pixel, eight per SIMD step).
+#[inline]
+#[must_use]
+pub fn pack(rgb: [u8; 3]) -> u32 {
+    u32::from(rgb[0]) | u32::from(rgb[1]) << 8 | u32::from(rgb[2]) << 16 | 0xff << 24
+}
+
+/// The RGB bytes of a packed pixel.
+#[inline]
+#[must_use]
+pub fn unpack(p: u32) -> [u8; 3] {
+    [p as u8, (p >> 8) as u8, (p >> 16) as u8]
 }
 
 /// The 8-bit RGB of a linear color.
@@ -154,6 +171,73 @@ impl Framebuffer {
     }
 }
 
+/// The frame as the tiles render it: tile after tile, each a `TILE_SIZE x TILE_SIZE` block
+/// of RGB pixels (partial tiles at the right and bottom edges are padded). Tiles own disjoint
+/// slices, so they are written in parallel without locks; [`TiledImage::to_framebuffer`]
+/// reorders the pixels into rows (the read-back, outside the frame's time).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct TiledImage {
+    grid: TileGrid,
+    data: Vec<u32>,
+}
+
+impl TiledImage {
+    /// A tiled image of `grid`'s size.
+    #[must_use]
+    pub fn new(grid: TileGrid) -> Self {
+        Self {
+            grid,
+            data: vec![0; grid.len() * TILE_SIZE * TILE_SIZE],
+        }
+    }
+
+    /// The tile grid.
+    #[must_use]
+    pub fn grid(&self) -> &TileGrid {
+        &self.grid
+    }
+
+    /// All pixels, tile after tile (`TILE_SIZE * TILE_SIZE` each, row-major inside a tile),
+    /// for the tiles to write in parallel (`par_chunks_exact_mut`).
+    pub fn data_mut(&mut self) -> &mut [u32] {
+        &mut self.data
+    }
+
+    /// Pixel `(x, y)` of the image.
+    #[must_use]
+    pub fn pixel(&self, x: usize, y: usize) -> Option<[u8; 3]> {
+        if x >= self.grid.width || y >= self.grid.height {
+            return None;
+        }
+        let t = (y / TILE_SIZE) * self.grid.tiles_x + x / TILE_SIZE;
+        self.data
+            .get(t * TILE_SIZE * TILE_SIZE + (y % TILE_SIZE) * TILE_SIZE + x % TILE_SIZE)
+            .map(|&p| unpack(p))
+    }
+
+    /// The row-major image.
+    #[must_use]
+    pub fn to_framebuffer(&self) -> Framebuffer {
+        let (w, h) = (self.grid.width, self.grid.height);
+        let mut pixels = Vec::with_capacity(3 * w * h);
+        for y in 0..h {
+            let (ty, ry) = (y / TILE_SIZE, y % TILE_SIZE);
+            for tx in 0..self.grid.tiles_x {
+                let base = (ty * self.grid.tiles_x + tx) * TILE_SIZE * TILE_SIZE + ry * TILE_SIZE;
+                let tw = TILE_SIZE.min(w - tx * TILE_SIZE);
+                for &px in &self.data[base..base + tw] {
+                    pixels.extend_from_slice(&unpack(px));
+                }
+            }
+        }
+        Framebuffer {
+            width: w,
+            height: h,
+            pixels,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -174,6 +258,27 @@ mod tests {
         // Linear 0.5 is sRGB 0.7354 -> 187.5... -> 188.
         assert_eq!(quantize(0.5, true), 188);
         assert!((srgb_encode(0.002) - 0.02584).abs() < 1e-5);
+    }
+
+    #[test]
+    fn tiled_image_reorders_into_rows() {
+        let grid = TileGrid::new(TILE_SIZE + 3, 2);
+        let mut t = TiledImage::new(grid);
+        for (k, tile) in t
+            .data_mut()
+            .chunks_exact_mut(TILE_SIZE * TILE_SIZE)
+            .enumerate()
+        {
+            for (i, px) in tile.iter_mut().enumerate() {
+                *px = pack([k as u8, (i % TILE_SIZE) as u8, (i / TILE_SIZE) as u8]);
+            }
+        }
+        let fb = t.to_framebuffer();
+        assert_eq!((fb.width(), fb.height()), (TILE_SIZE + 3, 2));
+        assert_eq!(fb.pixel(TILE_SIZE + 2, 1), Some([1, 2, 1]));
+        assert_eq!(fb.pixel(5, 0), Some([0, 5, 0]));
+        assert_eq!(t.pixel(TILE_SIZE + 2, 1), Some([1, 2, 1]));
+        assert_eq!(t.pixel(TILE_SIZE + 3, 0), None);
     }
 
     #[test]

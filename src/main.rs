@@ -208,6 +208,7 @@ fn run_render(args: &RenderArgs) -> Result<(), Failure> {
 
     frame
         .image
+        .to_framebuffer()
         .write_png(&args.output)
         .map_err(Failure::output)?;
     if args.json {
@@ -229,8 +230,8 @@ fn print_summary(scene: &Scene, frame: &Frame, out: &Path, threads: usize) {
          vertex {:.1} ms, setup+bin {:.1} ms, raster {:.1} ms, shade {:.1} ms (cpu, {:.1} ms wall), \
          compose {:.1} ms, total {:.1} ms on {} threads -> {}",
         scene.name,
-        frame.image.width(),
-        frame.image.height(),
+        frame.image.grid().width,
+        frame.image.grid().height,
         s.setup.input,
         s.setup.drawn,
         s.setup.culled,
@@ -265,8 +266,8 @@ fn json_line(
     let value = serde_json::json!({
         "renderer": "specula",
         "scene": scene.name,
-        "width": frame.image.width(),
-        "height": frame.image.height(),
+        "width": frame.image.grid().width,
+        "height": frame.image.grid().height,
         "triangles": scene.triangle_count(),
         "triangles_drawn": frame.stats.setup.drawn,
         "pixels_shaded": frame.stats.pixels_shaded,

@@ -5,20 +5,29 @@
 //! - Coverage is exact: integer edge functions of the fixed-point vertices, evaluated at
 //!   pixel centers, with the top-left rule (a center exactly on an edge is inside only for a
 //!   top or left edge). Shared edges are therefore drawn exactly once.
+//! - Narrow triangles (bounding box under [`SPAN_MIN_WIDTH`] pixels inside the tile) are
+//!   stepped pixel by pixel; wider ones get, per row, the exact span where all three edge
+//!   functions are non-negative (by integer division), and only the depth test runs per
+//!   pixel. Both compute the same coverage and the same depth per pixel.
 //! - Depth test "less" in f32, screen-linear depth in `[0, 1]`, cleared to 1 (the far plane).
 //!   The triangle-id buffer remembers which triangle won each pixel; triangles arrive in
 //!   submission order, so the first of two equal depths wins.
-//! - Shading is deferred: only after every triangle of the tile is rasterized does
-//!   [`resolve`] interpolate the attributes of the winning triangle, once per covered pixel,
-//!   perspective-correctly, into a structure-of-arrays [`Surface`] that the shading kernel
-//!   reads 8 pixels at a time. Overdraw costs a depth compare, never a shade.
+//! - Shading is deferred: only after every triangle of the tile is rasterized are the
+//!   attributes of each pixel's winning triangle interpolated ([`resolve_segment`]),
+//!   perspective-correctly, 8 pixels of a row at a time, into a structure-of-arrays
+//!   [`Segment`] that the shading kernel reads. Overdraw costs a depth compare, never a shade.
+
+use glam::Vec3;
 
 use crate::bin::TILE_SIZE;
 use crate::fixed::{FIXED_HALF, FIXED_ONE};
-use crate::setup::{LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, ShadeTri};
+use crate::setup::{LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, ShadeTri, VertexSource};
+use crate::simd::{F32x8, LANES, Vec3x8};
 
 /// Pixels of a full tile.
 pub const TILE_PIXELS: usize = TILE_SIZE * TILE_SIZE;
+/// Triangles at least this wide (within the tile) are rasterized by spans.
+pub const SPAN_MIN_WIDTH: i32 = 8;
 
 /// A tile's pixel rectangle in the image.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -83,6 +92,15 @@ pub fn split_id(id: u32) -> (usize, usize) {
     )
 }
 
+/// The set-up triangle with id `id`.
+#[inline]
+#[must_use]
+pub fn triangle(chunks: &[SetupChunk], id: u32) -> Option<(&SetupChunk, &RasterTri)> {
+    let (c, local) = split_id(id);
+    let chunk = chunks.get(c)?;
+    Some((chunk, chunk.raster.get(local)?))
+}
+
 /// Rasterizes every triangle binned into this tile, chunk after chunk, in order.
 pub fn raster_tile(
     tile: &TileRectPx,
@@ -103,8 +121,8 @@ pub fn raster_tile(
     }
 }
 
-/// One edge function `E(P) = (Xj - Xi)(Py - Yi) - (Yj - Yi)(Px - Xi)`, biased by the fill
-/// rule so that a pixel is inside exactly when the biased value is `>= 0`.
+/// One edge function `E(P) = (Xj - Xi)(Py - Yi) - (Yj - Yi)(Px - Xi)` at pixel centers,
+/// biased by the fill rule so that a pixel is inside exactly when the value is `>= 0`.
 #[derive(Clone, Copy)]
 struct Edge {
     step_x: i64,
@@ -134,6 +152,22 @@ impl Edge {
     fn at(&self, x: i64, y: i64) -> i64 {
         self.origin + self.step_x * x + self.step_y * y
     }
+
+    /// Narrows `[lo, hi]` to the pixels of row `y` where this edge is non-negative.
+    #[inline]
+    fn clip_span(&self, y: i64, lo: &mut i64, hi: &mut i64) {
+        let e0 = self.origin + self.step_y * y;
+        let sx = self.step_x;
+        if sx > 0 {
+            // e0 + sx x >= 0  <=>  x >= ceil(-e0 / sx)
+            *lo = (*lo).max(-e0.div_euclid(sx));
+        } else if sx < 0 {
+            // x <= floor(e0 / -sx)
+            *hi = (*hi).min(e0.div_euclid(-sx));
+        } else if e0 < 0 {
+            *hi = *lo - 1;
+        }
+    }
 }
 
 /// Rasterizes one triangle into the tile: depth test less, id and (with `COUNT`) coverage.
@@ -154,105 +188,216 @@ pub fn raster_triangle<const COUNT: bool>(
     let ox = tri.x[0] as f32 / FIXED_ONE as f32;
     let oy = tri.y[0] as f32 / FIXED_ONE as f32;
     let [z0, zx, zy] = tri.z;
+    let spans = x_end - x_start + 1 >= SPAN_MIN_WIDTH;
     for y in y_start..=y_end {
         let row = (y as usize - tile.y0) * TILE_SIZE;
-        let (xs, ys) = (i64::from(x_start), i64::from(y));
-        let mut e = [
-            edges[0].at(xs, ys),
-            edges[1].at(xs, ys),
-            edges[2].at(xs, ys),
-        ];
         let z_row = z0 + zy * (y as f32 + 0.5 - oy);
-        for x in x_start..=x_end {
-            if (e[0] | e[1] | e[2]) >= 0 {
-                let i = row + (x as usize - tile.x0);
-                let z = z_row + zx * (x as f32 + 0.5 - ox);
-                if COUNT && let Some(c) = &mut buf.coverage {
-                    c[i] = c[i].saturating_add(1);
-                }
-                if z < buf.depth[i] {
-                    buf.depth[i] = z;
-                    buf.id[i] = id;
-                }
+        let (xs, ys) = (i64::from(x_start), i64::from(y));
+        if spans {
+            let (mut lo, mut hi) = (xs, i64::from(x_end));
+            for e in &edges {
+                e.clip_span(ys, &mut lo, &mut hi);
             }
-            e[0] += edges[0].step_x;
-            e[1] += edges[1].step_x;
-            e[2] += edges[2].step_x;
-        }
-    }
-}
-
-/// The visible surface of a tile's covered pixels, structure of arrays: for pixel `k`,
-/// `index[k]` is its tile pixel index and `a`, `b` its interpolated attributes (world
-/// position and unnormalized normal, or the color in `a`), `side` its object * 2 + back.
-#[derive(Clone, Debug, Default)]
-pub struct Surface {
-    /// Tile pixel index `y * TILE_SIZE + x`.
-    pub index: Vec<u16>,
-    /// First attribute, per component.
-    pub a: [Vec<f32>; 3],
-    /// Second attribute, per component.
-    pub b: [Vec<f32>; 3],
-    /// Object * 2 + back face.
-    pub side: Vec<u32>,
-}
-
-impl Surface {
-    /// Empties it for the next tile, keeping the allocations.
-    pub fn clear(&mut self) {
-        self.index.clear();
-        self.side.clear();
-        for v in self.a.iter_mut().chain(self.b.iter_mut()) {
-            v.clear();
-        }
-    }
-
-    /// Number of covered pixels.
-    #[must_use]
-    pub fn len(&self) -> usize {
-        self.index.len()
-    }
-
-    /// True when no pixel is covered.
-    #[must_use]
-    pub fn is_empty(&self) -> bool {
-        self.index.is_empty()
-    }
-
-    fn push(&mut self, index: u16, attr: [f32; 6], side: u32) {
-        self.index.push(index);
-        for c in 0..3 {
-            self.a[c].push(attr[c]);
-            self.b[c].push(attr[c + 3]);
-        }
-        self.side.push(side);
-    }
-}
-
-/// The shading data of the triangle with id `id`.
-#[inline]
-#[must_use]
-pub fn shade_tri(chunks: &[SetupChunk], id: u32) -> Option<&ShadeTri> {
-    let (c, local) = split_id(id);
-    chunks.get(c)?.shade.get(local)
-}
-
-/// Interpolates the visible triangle's attributes at every covered pixel of the tile.
-pub fn resolve(tile: &TileRectPx, buf: &TileBuffers, chunks: &[SetupChunk], surface: &mut Surface) {
-    surface.clear();
-    for y in 0..tile.h {
-        for x in 0..tile.w {
-            let i = y * TILE_SIZE + x;
-            let id = buf.id[i];
-            if id == NO_TRIANGLE {
+            if lo > hi {
                 continue;
             }
-            let Some(t) = shade_tri(chunks, id) else {
-                continue;
+            let (lo, hi) = (lo as usize, hi as usize);
+            let span = row + lo - tile.x0..=row + hi - tile.x0;
+            if COUNT && let Some(c) = &mut buf.coverage {
+                for v in &mut c[span.clone()] {
+                    *v = v.saturating_add(1);
+                }
+            }
+            let depth = &mut buf.depth[span.clone()];
+            let ids = &mut buf.id[span];
+            for (k, (d, t)) in depth.iter_mut().zip(ids.iter_mut()).enumerate() {
+                let z = z_row + zx * ((lo + k) as f32 + 0.5 - ox);
+                let closer = z < *d;
+                *d = if closer { z } else { *d };
+                *t = if closer { id } else { *t };
+            }
+        } else {
+            let mut e = [
+                edges[0].at(xs, ys),
+                edges[1].at(xs, ys),
+                edges[2].at(xs, ys),
+            ];
+            for x in x_start..=x_end {
+                if (e[0] | e[1] | e[2]) >= 0 {
+                    let i = row + x as usize - tile.x0;
+                    let z = z_row + zx * (x as f32 + 0.5 - ox);
+                    if COUNT && let Some(c) = &mut buf.coverage {
+                        c[i] = c[i].saturating_add(1);
+                    }
+                    if z < buf.depth[i] {
+                        buf.depth[i] = z;
+                        buf.id[i] = id;
+                    }
+                }
+                e[0] += edges[0].step_x;
+                e[1] += edges[1].step_x;
+                e[2] += edges[2].step_x;
+            }
+        }
+    }
+}
+
+/// Where shading reads its inputs: the set-up triangles, their vertices' attributes, and
+/// (flat shading) the per-face colors.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfaceSource<'a> {
+    /// Setup output.
+    pub chunks: &'a [SetupChunk],
+    /// Vertex attributes.
+    pub vertices: VertexSource<'a>,
+    /// Flat shading: front and back color per input triangle.
+    pub faces: Option<(&'a [Vec3], &'a [Vec3])>,
+}
+
+impl SurfaceSource<'_> {
+    /// The attribute planes of a triangle.
+    #[must_use]
+    pub fn shade_tri(&self, chunk: &SetupChunk, tri: &RasterTri) -> ShadeTri {
+        ShadeTri::new(tri, tri.verts.map(|r| self.vertices.attributes(chunk, r)))
+    }
+
+    /// The surface data of triangle `id` at pixel center `(x, y)` (absolute, +0.5): the two
+    /// attributes (world position and unnormalized normal, or the color in `a`) and the side.
+    #[must_use]
+    pub fn at(&self, id: u32, x: f32, y: f32) -> Option<(Vec3, Vec3, u32)> {
+        let (chunk, tri) = triangle(self.chunks, id)?;
+        if let Some((front, back)) = self.faces {
+            let face = tri.face as usize;
+            let c = if tri.is_back() {
+                back.get(face)?
+            } else {
+                front.get(face)?
             };
-            let px = (tile.x0 + x) as f32 + 0.5;
-            let py = (tile.y0 + y) as f32 + 0.5;
-            surface.push(i as u16, t.attributes_at(px, py), t.side);
+            return Some((*c, Vec3::ZERO, tri.side));
+        }
+        let (a, b) = self.shade_tri(chunk, tri).attributes_at(x, y);
+        Some((a, b, tri.side))
+    }
+}
+
+/// Eight pixels of a tile row: which are covered, and the visible surface's attributes.
+#[derive(Clone, Copy, Debug)]
+pub struct Segment {
+    /// Bit `i` set when lane `i` is covered.
+    pub mask: u8,
+    /// First attribute: world position (per-pixel shading) or color (Gouraud, flat).
+    pub a: Vec3x8,
+    /// Second attribute: the interpolated (unnormalized) normal, per-pixel shading only.
+    pub b: Vec3x8,
+    /// Side id (`object * 2 + back`) per lane.
+    pub sides: [u32; LANES],
+}
+
+/// Resolves the 8 pixels of tile row `y` starting at tile column `x` (a multiple of 8):
+/// `None` when none is covered. Uncovered lanes repeat a covered lane's data.
+#[must_use]
+pub fn resolve_segment(
+    tile: &TileRectPx,
+    buf: &TileBuffers,
+    src: &SurfaceSource,
+    x: usize,
+    y: usize,
+) -> Option<Segment> {
+    let i = y * TILE_SIZE + x;
+    let ids: &[u32; LANES] = buf.id.get(i..i + LANES)?.try_into().ok()?;
+    let mut mask = 0u8;
+    for (lane, &id) in ids.iter().enumerate() {
+        if id != NO_TRIANGLE {
+            mask |= 1 << lane;
         }
     }
+    if mask == 0 {
+        return None;
+    }
+    let first = ids[mask.trailing_zeros() as usize];
+    let uniform = ids.iter().all(|&id| id == first || id == NO_TRIANGLE);
+    let px = (tile.x0 + x) as f32 + 0.5;
+    let py = (tile.y0 + y) as f32 + 0.5;
+    if uniform {
+        let (chunk, tri) = triangle(src.chunks, first)?;
+        let sides = [tri.side; LANES];
+        if let Some((front, back)) = src.faces {
+            let face = tri.face as usize;
+            let c = if tri.is_back() {
+                back.get(face)?
+            } else {
+                front.get(face)?
+            };
+            return Some(Segment {
+                mask,
+                a: Vec3x8::splat(*c),
+                b: Vec3x8::ZERO,
+                sides,
+            });
+        }
+        let t = src.shade_tri(chunk, tri);
+        let dx = F32x8::new(std::array::from_fn(|k| px + k as f32 - t.origin.x));
+        let dy = F32x8::splat(py - t.origin.y);
+        let plane = |p: &[f32; 3]| {
+            dx.mul_add(
+                F32x8::splat(p[1]),
+                dy.mul_add(F32x8::splat(p[2]), F32x8::splat(p[0])),
+            )
+        };
+        let w = F32x8::ONE / plane(&t.inv_w);
+        let v = |c: usize| plane(&t.attr[c]) * w;
+        return Some(Segment {
+            mask,
+            a: Vec3x8 {
+                x: v(0),
+                y: v(1),
+                z: v(2),
+            },
+            b: Vec3x8 {
+                x: v(3),
+                y: v(4),
+                z: v(5),
+            },
+            sides,
+        });
+    }
+    // Mixed triangles: per lane, setting up each distinct triangle once.
+    let mut a = [Vec3::ZERO; LANES];
+    let mut b = [Vec3::ZERO; LANES];
+    let mut sides = [0u32; LANES];
+    let mut last: Option<(u32, ShadeTri)> = None;
+    for lane in 0..LANES {
+        let id = if ids[lane] == NO_TRIANGLE {
+            first
+        } else {
+            ids[lane]
+        };
+        let (chunk, tri) = triangle(src.chunks, id)?;
+        sides[lane] = tri.side;
+        let x = px + lane as f32;
+        if let Some((front, back)) = src.faces {
+            let face = tri.face as usize;
+            a[lane] = if tri.is_back() {
+                *back.get(face)?
+            } else {
+                *front.get(face)?
+            };
+            continue;
+        }
+        let t = match last {
+            Some((lid, t)) if lid == id => t,
+            _ => {
+                let t = src.shade_tri(chunk, tri);
+                last = Some((id, t));
+                t
+            }
+        };
+        (a[lane], b[lane]) = t.attributes_at(x, py);
+    }
+    Some(Segment {
+        mask,
+        a: Vec3x8::from_vecs(a),
+        b: Vec3x8::from_vecs(b),
+        sides,
+    })
 }

@@ -16,15 +16,18 @@ use rayon::prelude::*;
 
 use crate::bin::{TILE_SIZE, TileGrid};
 use crate::camera::Viewport;
-use crate::clip::{ClipVertex, GuardBand};
+use crate::clip::GuardBand;
 use crate::fixed::MAX_COORD;
-use crate::framebuffer::{Framebuffer, quantize_rgb};
-use crate::raster::{Surface, TILE_PIXELS, TileBuffers, TileRectPx, raster_tile, resolve};
+use crate::framebuffer::{TiledImage, pack, quantize_rgb};
+use crate::raster::{
+    SurfaceSource, TILE_PIXELS, TileBuffers, TileRectPx, raster_tile, resolve_segment,
+};
 use crate::scene::{Scene, ShadingMode};
 use crate::setup::{
-    Attributes, CHUNK_TRIANGLES, InputTriangle, SetupChunk, SetupContext, SetupStats, setup_chunk,
+    CHUNK_TRIANGLES, InputTriangle, SetupChunk, SetupContext, SetupStats, VertexSource, setup_chunk,
 };
 use crate::shade::{Kernel, ShadeContext};
+use crate::simd::LANES;
 use crate::vertex::{Vertices, transform};
 
 /// How to render.
@@ -75,8 +78,8 @@ pub struct RenderStats {
 /// A rendered frame.
 #[derive(Clone, Debug)]
 pub struct Frame {
-    /// The image.
-    pub image: Framebuffer,
+    /// The image, in tiles (`image.to_framebuffer()` for rows).
+    pub image: TiledImage,
     /// Counters and times.
     pub stats: RenderStats,
     /// Per-pixel fragment counts (row-major), when asked for.
@@ -92,12 +95,20 @@ pub struct Prepared {
     pub grid: TileGrid,
     /// Transformed vertices.
     pub vertices: Vertices,
+    /// Gouraud: front and back color per vertex.
+    pub vertex_colors: Option<(Vec<Vec3>, Vec<Vec3>)>,
+    /// Flat: front and back color per input triangle.
+    pub face_colors: Option<(Vec<Vec3>, Vec<Vec3>)>,
     /// Setup output, in triangle order.
     pub chunks: Vec<SetupChunk>,
     /// Shading context.
     pub shade: ShadeContext,
     /// Which shading mode.
     pub mode: ShadingMode,
+    /// The background's packed 8-bit color.
+    pub background: u32,
+    /// First global triangle index of each object, plus the total.
+    pub triangle_starts: Vec<usize>,
 }
 
 /// First global triangle index of each object, plus the total.
@@ -112,6 +123,87 @@ fn triangle_starts(scene: &Scene) -> Vec<usize> {
     starts
 }
 
+/// The vertex attributes clipping interpolates and shading reads.
+fn vertex_source<'a>(
+    vertices: &'a Vertices,
+    colors: &'a Option<(Vec<Vec3>, Vec<Vec3>)>,
+) -> VertexSource<'a> {
+    match colors {
+        Some((front, back)) => VertexSource {
+            vertices,
+            a: front,
+            b: back,
+        },
+        None => VertexSource {
+            vertices,
+            a: &vertices.world,
+            b: &vertices.normal,
+        },
+    }
+}
+
+impl Prepared {
+    /// Where shading reads the visible surface.
+    #[must_use]
+    pub fn source(&self) -> SurfaceSource<'_> {
+        SurfaceSource {
+            chunks: &self.chunks,
+            vertices: vertex_source(&self.vertices, &self.vertex_colors),
+            faces: self
+                .face_colors
+                .as_ref()
+                .map(|(f, b)| (f.as_slice(), b.as_slice())),
+        }
+    }
+
+    /// The pixel rectangle of tile `t`.
+    #[must_use]
+    pub fn tile_rect(&self, t: usize) -> TileRectPx {
+        let (x0, y0, w, h) = self.grid.rect(t);
+        TileRectPx { x0, y0, w, h }
+    }
+
+    /// Rasterizes tile `t` into `buffers` (cleared first).
+    pub fn raster(&self, t: usize, buffers: &mut TileBuffers) {
+        buffers.clear();
+        raster_tile(&self.tile_rect(t), t, &self.chunks, buffers);
+    }
+
+    /// Resolves and shades rasterized tile `t` into its RGB block (`TILE_SIZE` per row),
+    /// returning the number of pixels shaded.
+    pub fn shade(&self, t: usize, buffers: &TileBuffers, kernel: Kernel, rgb: &mut [u32]) -> u64 {
+        let rect = self.tile_rect(t);
+        let src = self.source();
+        let mut shaded = 0u64;
+        rgb.fill(self.background);
+        for y in 0..rect.h {
+            for x in (0..rect.w).step_by(LANES) {
+                let Some(seg) = resolve_segment(&rect, buffers, &src, x, y) else {
+                    continue;
+                };
+                let colors = match self.mode {
+                    ShadingMode::Phong => self.shade.shade_segment(kernel, &seg),
+                    ShadingMode::Gouraud | ShadingMode::Flat => {
+                        self.shade.color_segment(kernel, &seg)
+                    }
+                };
+                let row = &mut rgb[y * TILE_SIZE + x..y * TILE_SIZE + x + LANES];
+                if seg.mask == 0xff {
+                    row.copy_from_slice(&colors);
+                } else {
+                    for (lane, (px, c)) in row.iter_mut().zip(colors).enumerate() {
+                        if seg.mask & (1 << lane) != 0 {
+                            *px = c;
+                        }
+                    }
+                }
+                shaded += u64::from(seg.mask.count_ones());
+            }
+        }
+        shaded
+    }
+}
+
 /// Runs the vertex stage and setup (everything before tiles), recording times.
 pub fn prepare(scene: &Scene, kernel: Kernel, times: &mut StageTimes) -> Prepared {
     let viewport = Viewport {
@@ -119,6 +211,7 @@ pub fn prepare(scene: &Scene, kernel: Kernel, times: &mut StageTimes) -> Prepare
         height: scene.image.height,
     };
     let grid = TileGrid::new(viewport.width as usize, viewport.height as usize);
+    let guard = GuardBand::for_viewport(viewport.width, viewport.height, MAX_COORD);
     let view_projection = scene.camera.projection(viewport.aspect()) * scene.camera.view();
     let shade = ShadeContext::new(
         scene.lighting(),
@@ -127,13 +220,15 @@ pub fn prepare(scene: &Scene, kernel: Kernel, times: &mut StageTimes) -> Prepare
     );
 
     let t = Instant::now();
-    let vertices = transform(scene, view_projection);
+    let vertices = transform(scene, view_projection, &viewport, &guard);
     let tri_starts = triangle_starts(scene);
     let two_sided = scene.model.two_sided;
     // Gouraud: light every vertex (front, and back when two-sided). Flat: light every face at
     // its centroid with its face normal.
-    let (front, back): (Vec<Vec3>, Vec<Vec3>) = match scene.shading {
-        ShadingMode::Phong => (Vec::new(), Vec::new()),
+    let mut vertex_colors = None;
+    let mut face_colors = None;
+    match scene.shading {
+        ShadingMode::Phong => {}
         ShadingMode::Gouraud => {
             let sides: Vec<u32> = (0..scene.objects.len())
                 .flat_map(|o| {
@@ -141,19 +236,20 @@ pub fn prepare(scene: &Scene, kernel: Kernel, times: &mut StageTimes) -> Prepare
                     std::iter::repeat_n(o as u32 * 2, n)
                 })
                 .collect();
-            light_both_sides(
+            vertex_colors = Some(light_both_sides(
                 &shade,
                 kernel,
                 &vertices.world,
                 &vertices.normal,
                 &sides,
                 two_sided,
-            )
+            ));
         }
         ShadingMode::Flat => {
-            let mut centroid = Vec::with_capacity(tri_starts[scene.objects.len()]);
-            let mut normal = Vec::with_capacity(centroid.capacity());
-            let mut sides = Vec::with_capacity(centroid.capacity());
+            let total = tri_starts[scene.objects.len()];
+            let mut centroid = Vec::with_capacity(total);
+            let mut normal = Vec::with_capacity(total);
+            let mut sides = Vec::with_capacity(total);
             for (o, object) in scene.objects.iter().enumerate() {
                 let base = vertices.object_start[o];
                 let mirror = object.transform.matrix().determinant() < 0.0;
@@ -167,52 +263,37 @@ pub fn prepare(scene: &Scene, kernel: Kernel, times: &mut StageTimes) -> Prepare
                     sides.push(o as u32 * 2);
                 }
             }
-            light_both_sides(&shade, kernel, &centroid, &normal, &sides, two_sided)
+            face_colors = Some(light_both_sides(
+                &shade, kernel, &centroid, &normal, &sides, two_sided,
+            ));
         }
-    };
+    }
     times.vertex = t.elapsed();
 
     let t = Instant::now();
     let ctx = SetupContext {
         viewport,
-        guard: GuardBand::for_viewport(viewport.width, viewport.height, MAX_COORD),
+        guard,
         cull: scene.cull,
-        attributes: match scene.shading {
-            ShadingMode::Phong => Attributes::PositionNormal,
-            ShadingMode::Gouraud | ShadingMode::Flat => Attributes::FrontBackColor,
-        },
         grid,
     };
     let total = tri_starts[scene.objects.len()];
     let chunk_count = total.div_ceil(CHUNK_TRIANGLES);
-    let mode = scene.shading;
+    let src = vertex_source(&vertices, &vertex_colors);
     let chunks: Vec<SetupChunk> = (0..chunk_count)
         .into_par_iter()
         .map(|c| {
             let range = c * CHUNK_TRIANGLES..((c + 1) * CHUNK_TRIANGLES).min(total);
             let mut object = tri_starts.partition_point(|&s| s <= range.start) - 1;
-            setup_chunk(&ctx, range, |t| {
+            setup_chunk(&ctx, &src, range, |t| {
                 while t >= tri_starts[object + 1] {
                     object += 1;
                 }
                 let local = t - tri_starts[object];
-                let tri = scene.objects[object].mesh.triangles[local];
-                let base = vertices.object_start[object];
-                let v = tri.map(|i| {
-                    let g = base + i as usize;
-                    let (a, b) = match mode {
-                        ShadingMode::Phong => (vertices.world[g], vertices.normal[g]),
-                        ShadingMode::Gouraud => (front[g], back[g]),
-                        ShadingMode::Flat => (front[t], back[t]),
-                    };
-                    ClipVertex {
-                        clip: vertices.clip[g],
-                        a,
-                        b,
-                    }
-                });
+                let base = vertices.object_start[object] as u32;
                 InputTriangle {
-                    v,
+                    verts: scene.objects[object].mesh.triangles[local].map(|i| base + i),
+                    face: t as u32,
                     object: object as u32,
                 }
             })
@@ -223,9 +304,13 @@ pub fn prepare(scene: &Scene, kernel: Kernel, times: &mut StageTimes) -> Prepare
         viewport,
         grid,
         vertices,
+        vertex_colors,
+        face_colors,
         chunks,
         shade,
-        mode,
+        mode: scene.shading,
+        background: pack(quantize_rgb(scene.image.background, scene.image.srgb)),
+        triangle_starts: tri_starts,
     }
 }
 
@@ -256,19 +341,12 @@ fn light_both_sides(
     (front, back)
 }
 
-/// One tile's output.
-struct TileOut {
-    rgb: Vec<[u8; 3]>,
-    coverage: Option<Vec<u16>>,
+/// Per-tile counters.
+struct TileStats {
     shaded: u64,
     raster: Duration,
     shade: Duration,
-}
-
-/// Per-thread scratch buffers, reused across tiles.
-struct Scratch {
-    buffers: TileBuffers,
-    surface: Surface,
+    coverage: Option<Vec<u16>>,
 }
 
 /// Renders one frame of `scene`.
@@ -277,23 +355,32 @@ pub fn render(scene: &Scene, options: &RenderOptions) -> Frame {
     let start = Instant::now();
     let mut times = StageTimes::default();
     let prepared = prepare(scene, options.kernel, &mut times);
-    let background = quantize_rgb(scene.image.background, scene.image.srgb);
 
     let t = Instant::now();
     let grid = prepared.grid;
-    let tiles: Vec<TileOut> = (0..grid.len())
-        .into_par_iter()
+    let mut image = TiledImage::new(grid);
+    let tiles: Vec<TileStats> = image
+        .data_mut()
+        .par_chunks_exact_mut(TILE_PIXELS)
+        .enumerate()
         .map_init(
-            || Scratch {
-                buffers: TileBuffers::new(options.count_coverage),
-                surface: Surface::default(),
-            },
-            |scratch, t| {
-                let out = render_tile(&prepared, t, scratch, background, options.kernel);
+            || TileBuffers::new(options.count_coverage),
+            |buffers, (t, rgb)| {
+                let s = Instant::now();
+                prepared.raster(t, buffers);
+                let raster = s.elapsed();
+                let s = Instant::now();
+                let shaded = prepared.shade(t, buffers, options.kernel, rgb);
+                let shade = s.elapsed();
                 if let Some(p) = options.progress {
                     p.fetch_add(1, Ordering::Relaxed);
                 }
-                out
+                TileStats {
+                    shaded,
+                    raster,
+                    shade,
+                    coverage: buffers.coverage.clone(),
+                }
             },
         )
         .collect();
@@ -301,27 +388,8 @@ pub fn render(scene: &Scene, options: &RenderOptions) -> Frame {
 
     let t = Instant::now();
     let (w, h) = (grid.width, grid.height);
-    let mut image = Framebuffer::filled(w, h, background);
     let mut coverage = options.count_coverage.then(|| vec![0u16; w * h]);
     let mut pixels_shaded = 0;
-    // Copy tile rows into image rows, one band of tiles per parallel item.
-    let tiles_x = grid.tiles_x;
-    image
-        .pixels_mut()
-        .par_chunks_mut(3 * w * TILE_SIZE)
-        .enumerate()
-        .for_each(|(ty, band)| {
-            for tx in 0..tiles_x {
-                let tile = &tiles[ty * tiles_x + tx];
-                let (x0, _, tw, th) = grid.rect(ty * tiles_x + tx);
-                for y in 0..th {
-                    let row = &mut band[3 * (y * w + x0)..3 * (y * w + x0 + tw)];
-                    for (x, px) in row.chunks_exact_mut(3).enumerate() {
-                        px.copy_from_slice(&tile.rgb[y * TILE_SIZE + x]);
-                    }
-                }
-            }
-        });
     for (i, tile) in tiles.iter().enumerate() {
         pixels_shaded += tile.shaded;
         times.raster += tile.raster;
@@ -329,9 +397,8 @@ pub fn render(scene: &Scene, options: &RenderOptions) -> Frame {
         if let (Some(cov), Some(tc)) = (&mut coverage, &tile.coverage) {
             let (x0, y0, tw, th) = grid.rect(i);
             for y in 0..th {
-                for x in 0..tw {
-                    cov[(y0 + y) * w + x0 + x] = tc[y * TILE_SIZE + x];
-                }
+                cov[(y0 + y) * w + x0..(y0 + y) * w + x0 + tw]
+                    .copy_from_slice(&tc[y * TILE_SIZE..y * TILE_SIZE + tw]);
             }
         }
     }
@@ -342,6 +409,7 @@ pub fn render(scene: &Scene, options: &RenderOptions) -> Frame {
         setup.add(&c.stats);
     }
     times.total = start.elapsed();
+    let _ = h;
     Frame {
         image,
         stats: RenderStats {
@@ -351,51 +419,5 @@ pub fn render(scene: &Scene, options: &RenderOptions) -> Frame {
             times,
         },
         coverage,
-    }
-}
-
-/// The pixel rectangle of tile `t`.
-#[must_use]
-pub fn tile_rect(grid: &TileGrid, t: usize) -> TileRectPx {
-    let (x0, y0, w, h) = grid.rect(t);
-    TileRectPx { x0, y0, w, h }
-}
-
-fn render_tile(
-    prepared: &Prepared,
-    t: usize,
-    scratch: &mut Scratch,
-    background: [u8; 3],
-    kernel: Kernel,
-) -> TileOut {
-    let rect = tile_rect(&prepared.grid, t);
-    let start = Instant::now();
-    scratch.buffers.clear();
-    raster_tile(&rect, t, &prepared.chunks, &mut scratch.buffers);
-    let raster = start.elapsed();
-
-    let start = Instant::now();
-    resolve(
-        &rect,
-        &scratch.buffers,
-        &prepared.chunks,
-        &mut scratch.surface,
-    );
-    let mut rgb = vec![background; TILE_PIXELS];
-    match prepared.mode {
-        ShadingMode::Phong => prepared
-            .shade
-            .shade_surface(kernel, &scratch.surface, &mut rgb),
-        ShadingMode::Gouraud | ShadingMode::Flat => {
-            prepared.shade.write_colors(&scratch.surface, &mut rgb)
-        }
-    }
-    let shade = start.elapsed();
-    TileOut {
-        rgb,
-        coverage: scratch.buffers.coverage.clone(),
-        shaded: scratch.surface.len() as u64,
-        raster,
-        shade,
     }
 }

@@ -1,28 +1,32 @@
-//! Setup: once per triangle, after clipping: perspective divide, snapping to fixed point,
-//! facing and culling, the edge functions' fill-rule bias, the depth plane and the
-//! perspective-correct attribute planes; then binning.
+//! Setup: once per triangle, after clipping: snapping, facing and culling, the edge
+//! functions' fill-rule bias and the depth plane; then binning. The attribute planes are set
+//! up lazily, only for triangles that win a pixel ([`ShadeTri`]).
 //!
 //! Contract:
-//! - Screen positions are snapped to [`crate::fixed::Fixed`] (1/256 pixel). A triangle whose
-//!   snapped area is zero, or with a non-finite vertex, is *degenerate*: skipped and counted.
+//! - Screen positions are snapped to [`crate::fixed::Fixed`] (1/256 pixel) by the vertex
+//!   stage. A triangle whose snapped area is zero, or with a non-finite vertex, is
+//!   *degenerate*: skipped and counted.
 //! - Facing: counter-clockwise in the image is front (see the crate's conventions). In the
 //!   screen's y-down coordinates that is a negative `area2 = (x1-x0)(y2-y0) - (y1-y0)(x2-x0)`.
 //!   Vertices are reordered so that the edge functions are positive inside.
 //! - Planes are evaluated at pixel centers relative to vertex 0 (`dx = x + 0.5 - x0`):
-//!   depth `z = z0 + zx dx + zy dy` (screen-linear), `1/w` and every attribute divided by `w`
-//!   (perspective-correct: the attribute is `plane(a/w) / plane(1/w)`).
-//! - Work is split into fixed-size chunks of input triangles; each chunk's output (triangles
-//!   and bins) is independent, so the frame does not depend on the number of threads.
+//!   depth `z = z0 + zx dx + zy dy` (screen-linear), and for shading `1/w` and every attribute
+//!   divided by `w` (perspective-correct: the attribute is `plane(a/w) / plane(1/w)`).
+//! - A triangle that covers no pixel center is counted as drawn but not binned.
+//! - Work is split into fixed-size chunks of input triangles; each chunk's output (triangles,
+//!   clipped vertices and bins) is independent, so the frame does not depend on the number of
+//!   threads.
 
 use std::ops::Range;
 
-use glam::{Vec2, Vec4};
+use glam::{Vec2, Vec3};
 
 use crate::bin::{Bins, TileGrid, TileRect};
 use crate::camera::Viewport;
 use crate::clip::{ClipVertex, GuardBand, clip_triangle};
-use crate::fixed::Fixed;
+use crate::fixed::{FIXED_ONE, Fixed};
 use crate::scene::Cull;
+use crate::vertex::{ScreenVertex, Vertices, project};
 
 /// Input triangles per setup chunk.
 pub const CHUNK_TRIANGLES: usize = 8192;
@@ -31,10 +35,13 @@ pub const CHUNK_TRIANGLES: usize = 8192;
 pub const LOCAL_BITS: u32 = 17;
 /// The id of "no triangle" in a tile's id buffer.
 pub const NO_TRIANGLE: u32 = u32::MAX;
+/// Marks a vertex reference as an index into the chunk's clipped vertices.
+pub const EXTRA_VERTEX: u32 = 1 << 31;
 
 const _: () = assert!(CHUNK_TRIANGLES * (crate::clip::MAX_CLIPPED - 2) < 1 << LOCAL_BITS);
 
-/// What rasterization needs of a triangle: compact, read once per covered tile.
+/// A set-up triangle: what rasterization needs, plus references to its vertices for the
+/// lazy attribute setup.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RasterTri {
     /// Fixed-point x of the vertices (1/256 px), ordered so that the edge functions are
@@ -42,40 +49,45 @@ pub struct RasterTri {
     pub x: [i32; 3],
     /// Fixed-point y of the vertices.
     pub y: [i32; 3],
-    /// Bit `i` set when edge `i` (from vertex `i` to `i + 1`) is a top or left edge.
-    pub top_left: u8,
     /// Depth plane `[z0, dz/dx, dz/dy]`, relative to vertex 0.
     pub z: [f32; 3],
     /// Pixel bounding box of the covered pixel centers, inclusive, clamped to the image:
     /// `[x0, y0, x1, y1]`.
     pub bbox: [i32; 4],
-}
-
-/// What shading needs of a triangle, read only for pixels where it is visible.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ShadeTri {
-    /// Screen position of vertex 0 in pixels: the origin of the planes.
-    pub origin: Vec2,
-    /// Plane of `1/w`: `[c, d/dx, d/dy]`.
-    pub inv_w: [f32; 3],
-    /// Planes of the attributes divided by `w`: world position (0..3) and normal (3..6) for
-    /// per-pixel shading, the color (0..3) for Gouraud and flat.
-    pub attr: [[f32; 3]; 6],
+    /// The vertices, in the order of `x` and `y`: a global vertex index, or
+    /// `EXTRA_VERTEX | i` for the chunk's clipped vertex `i`.
+    pub verts: [u32; 3],
+    /// The input triangle this came from (global index over all objects).
+    pub face: u32,
     /// Object index * 2, plus 1 for a back face.
     pub side: u32,
+    /// Bit `i` set when edge `i` (from vertex `i` to `i + 1`) is a top or left edge.
+    pub top_left: u8,
 }
 
-impl ShadeTri {
-    /// Evaluates `1/w` and the six attribute planes at pixel center `(x, y)` (absolute
-    /// screen pixels, centers at +0.5), returning the perspective-correct attributes.
-    #[inline]
+impl RasterTri {
+    /// True for a back face (clockwise on screen).
     #[must_use]
-    pub fn attributes_at(&self, x: f32, y: f32) -> [f32; 6] {
-        let (dx, dy) = (x - self.origin.x, y - self.origin.y);
-        let plane = |p: &[f32; 3]| p[0] + p[1] * dx + p[2] * dy;
-        let w = 1.0 / plane(&self.inv_w);
-        self.attr.map(|a| plane(&a) * w)
+    pub fn is_back(&self) -> bool {
+        self.side & 1 == 1
     }
+
+    /// The object the triangle belongs to.
+    #[must_use]
+    pub fn object(&self) -> usize {
+        (self.side / 2) as usize
+    }
+}
+
+/// A vertex made by clipping: its `1/w` and its two attributes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExtraVertex {
+    /// `1 / w_clip`.
+    pub inv_w: f32,
+    /// First attribute (world position, or front color).
+    pub a: Vec3,
+    /// Second attribute (normal, or back color).
+    pub b: Vec3,
 }
 
 /// Counters of what setup did with its input.
@@ -110,33 +122,37 @@ impl SetupStats {
 /// One chunk's output.
 #[derive(Clone, Debug, Default)]
 pub struct SetupChunk {
-    /// Raster data, indexed by chunk-local triangle id.
+    /// Set-up triangles, indexed by chunk-local triangle id.
     pub raster: Vec<RasterTri>,
-    /// Shading data, same index.
-    pub shade: Vec<ShadeTri>,
+    /// Vertices made by clipping.
+    pub extra: Vec<ExtraVertex>,
     /// Per-tile lists of chunk-local ids.
     pub bins: Bins,
     /// What happened.
     pub stats: SetupStats,
 }
 
-/// A triangle as setup receives it: three clip-space vertices with two attributes each
-/// (world position and normal, or front and back color), and its object.
+/// A triangle as setup receives it.
 #[derive(Clone, Copy, Debug)]
 pub struct InputTriangle {
-    /// The vertices, in the mesh's winding.
-    pub v: [ClipVertex; 3],
+    /// Global vertex indices, in the mesh's winding.
+    pub verts: [u32; 3],
+    /// Global index of the triangle.
+    pub face: u32,
     /// The object it belongs to.
     pub object: u32,
 }
 
-/// Whether the attributes are (world position, normal) or (front color, back color).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Attributes {
-    /// Per-pixel lighting: both attributes are interpolated.
-    PositionNormal,
-    /// Gouraud or flat: the color of the visible side is interpolated.
-    FrontBackColor,
+/// Per-vertex data setup reads: the vertex stage's output and the two attributes that
+/// clipping interpolates (world position and normal, or front and back color).
+#[derive(Clone, Copy, Debug)]
+pub struct VertexSource<'a> {
+    /// The transformed vertices.
+    pub vertices: &'a Vertices,
+    /// First attribute per vertex.
+    pub a: &'a [Vec3],
+    /// Second attribute per vertex.
+    pub b: &'a [Vec3],
 }
 
 /// Everything setup needs that is the same for every triangle.
@@ -148,76 +164,91 @@ pub struct SetupContext {
     pub guard: GuardBand,
     /// Face culling.
     pub cull: Cull,
-    /// What the attributes mean.
-    pub attributes: Attributes,
     /// The tile grid to bin into.
     pub grid: TileGrid,
 }
 
-/// Sets up the triangles `range` of the triangle source `fetch` (a global triangle index to
-/// its input), producing one chunk.
+/// Sets up the triangles `range` (global input indices, mapped to triangles by `fetch`),
+/// producing one chunk.
 pub fn setup_chunk(
     ctx: &SetupContext,
+    src: &VertexSource,
     range: Range<usize>,
     mut fetch: impl FnMut(usize) -> InputTriangle,
 ) -> SetupChunk {
     let mut out = SetupChunk {
         raster: Vec::with_capacity(range.len()),
-        shade: Vec::with_capacity(range.len()),
         ..SetupChunk::default()
     };
     let mut rects: Vec<TileRect> = Vec::with_capacity(range.len());
+    let vx = src.vertices;
     for t in range {
         out.stats.input += 1;
         let tri = fetch(t);
-        let codes = tri.v.map(|v| ctx.guard.outcode(v.clip));
+        let [i0, i1, i2] = tri.verts.map(|i| i as usize);
+        let codes = [vx.outcode[i0], vx.outcode[i1], vx.outcode[i2]];
         if codes[0] & codes[1] & codes[2] != 0 {
             out.stats.outside += 1;
             continue;
         }
         let union = codes[0] | codes[1] | codes[2];
         if union == 0 {
-            setup_one(ctx, &tri.v, tri.object, &mut out, &mut rects);
-        } else {
-            out.stats.clipped += 1;
-            let poly = clip_triangle(tri.v, union, &ctx.guard);
-            let verts = poly.vertices();
-            if verts.is_empty() {
+            let s = [vx.screen[i0], vx.screen[i1], vx.screen[i2]];
+            setup_one(ctx, &s, tri.verts, &tri, &mut out, &mut rects);
+            continue;
+        }
+        out.stats.clipped += 1;
+        let cv = tri.verts.map(|i| {
+            let i = i as usize;
+            ClipVertex {
+                clip: vx.clip[i],
+                a: src.a[i],
+                b: src.b[i],
+            }
+        });
+        // A NaN outcode (u8::MAX) clips everything away.
+        let poly = clip_triangle(cv, union & 0b11_1111, &ctx.guard);
+        let mut refs = Vec::with_capacity(poly.vertices().len());
+        let mut screens = Vec::with_capacity(poly.vertices().len());
+        for v in poly.vertices() {
+            match project(&ctx.viewport, v.clip) {
+                Some(s) => {
+                    refs.push(EXTRA_VERTEX | out.extra.len() as u32);
+                    out.extra.push(ExtraVertex {
+                        inv_w: s.inv_w,
+                        a: v.a,
+                        b: v.b,
+                    });
+                    screens.push(s);
+                }
+                None => {
+                    refs.clear();
+                    break;
+                }
+            }
+        }
+        if refs.len() < 3 {
+            if poly.vertices().is_empty() {
                 out.stats.outside += 1;
+            } else {
+                out.stats.degenerate += 1;
             }
-            for k in 1..verts.len().saturating_sub(1) {
-                setup_one(
-                    ctx,
-                    &[verts[0], verts[k], verts[k + 1]],
-                    tri.object,
-                    &mut out,
-                    &mut rects,
-                );
-            }
+            continue;
+        }
+        for k in 1..refs.len() - 1 {
+            let s = [screens[0], screens[k], screens[k + 1]];
+            setup_one(
+                ctx,
+                &s,
+                [refs[0], refs[k], refs[k + 1]],
+                &tri,
+                &mut out,
+                &mut rects,
+            );
         }
     }
     out.bins = Bins::build(&ctx.grid, &rects);
     out
-}
-
-/// The fixed-point screen position of a clip-space vertex, with its screen depth and `1/w`.
-struct Projected {
-    x: Fixed,
-    y: Fixed,
-    z: f32,
-    inv_w: f32,
-}
-
-fn project(viewport: &Viewport, c: Vec4) -> Option<Projected> {
-    let inv_w = 1.0 / c.w;
-    let s = viewport.to_screen(c.truncate() * inv_w);
-    Some(Projected {
-        x: Fixed::from_pixels(s.x)?,
-        y: Fixed::from_pixels(s.y)?,
-        z: s.z,
-        inv_w,
-    })
-    .filter(|p| p.z.is_finite() && p.inv_w.is_finite())
 }
 
 /// A plane `[f0, df/dx, df/dy]` through values `f` at the three vertices, given the
@@ -228,29 +259,37 @@ fn plane(f: [f32; 3], g: [f32; 4]) -> [f32; 3] {
     [f[0], d1 * g[0] + d2 * g[2], d1 * g[1] + d2 * g[3]]
 }
 
+/// Gradients of the screen-space barycentrics `l1`, `l2` of a triangle with pixel
+/// positions `s`: `(dl1/dx, dl1/dy, dl2/dx, dl2/dy)`.
+#[inline]
+fn barycentric_gradients(s: [Vec2; 3]) -> [f32; 4] {
+    let (e1, e2) = (s[1] - s[0], s[2] - s[0]);
+    let inv_det = 1.0 / (e1.x * e2.y - e2.x * e1.y);
+    [
+        e2.y * inv_det,
+        -e2.x * inv_det,
+        -e1.y * inv_det,
+        e1.x * inv_det,
+    ]
+}
+
+/// The pixel position of a fixed-point vertex.
+#[inline]
+fn pixels(x: i32, y: i32) -> Vec2 {
+    Vec2::new(x as f32, y as f32) * (1.0 / FIXED_ONE as f32)
+}
+
 fn setup_one(
     ctx: &SetupContext,
-    v: &[ClipVertex; 3],
-    object: u32,
+    s: &[ScreenVertex; 3],
+    verts: [u32; 3],
+    tri: &InputTriangle,
     out: &mut SetupChunk,
     rects: &mut Vec<TileRect>,
 ) {
-    let (Some(p0), Some(p1), Some(p2)) = (
-        project(&ctx.viewport, v[0].clip),
-        project(&ctx.viewport, v[1].clip),
-        project(&ctx.viewport, v[2].clip),
-    ) else {
-        out.stats.degenerate += 1;
-        return;
-    };
-    let mut p = [p0, p1, p2];
-    let ex = |a: &Projected, b: &Projected| {
-        (
-            i64::from(b.x.raw()) - i64::from(a.x.raw()),
-            i64::from(b.y.raw()) - i64::from(a.y.raw()),
-        )
-    };
-    let (d1, d2) = (ex(&p[0], &p[1]), ex(&p[0], &p[2]));
+    let (x, y) = (s.map(|q| q.x.raw()), s.map(|q| q.y.raw()));
+    let d1 = (i64::from(x[1] - x[0]), i64::from(y[1] - y[0]));
+    let d2 = (i64::from(x[2] - x[0]), i64::from(y[2] - y[0]));
     let area2 = d1.0 * d2.1 - d1.1 * d2.0;
     if area2 == 0 {
         out.stats.degenerate += 1;
@@ -266,27 +305,22 @@ fn setup_one(
         out.stats.culled += 1;
         return;
     }
+    out.stats.drawn += 1;
     // Order the vertices so that area2 > 0 (edge functions positive inside).
-    let mut order = [0usize, 1, 2];
-    if front {
-        p.swap(1, 2);
-        order.swap(1, 2);
-    }
-    let xs = p.each_ref().map(|q| q.x.raw());
-    let ys = p.each_ref().map(|q| q.y.raw());
+    let order = if front { [0, 2, 1] } else { [0, 1, 2] };
+    let v = order.map(|i| s[i]);
+    let (fx, fy) = (v.map(|q| q.x), v.map(|q| q.y));
+    let (xs, ys) = (fx.map(Fixed::raw), fy.map(Fixed::raw));
 
     // Bounding box of covered pixel centers, clamped to the image.
-    let (fx, fy) = (p.each_ref().map(|q| q.x), p.each_ref().map(|q| q.y));
     let lo = |f: [Fixed; 3]| f[0].min(f[1]).min(f[2]).first_center_at_or_after();
     let hi = |f: [Fixed; 3]| f[0].max(f[1]).max(f[2]).last_center_at_or_before();
-    let (min_x, max_x, min_y, max_y) = (lo(fx), hi(fx), lo(fy), hi(fy));
     let bbox = [
-        min_x.max(0),
-        min_y.max(0),
-        max_x.min(ctx.viewport.width as i32 - 1),
-        max_y.min(ctx.viewport.height as i32 - 1),
+        lo(fx).max(0),
+        lo(fy).max(0),
+        hi(fx).min(ctx.viewport.width as i32 - 1),
+        hi(fy).min(ctx.viewport.height as i32 - 1),
     ];
-    out.stats.drawn += 1;
     if bbox[0] > bbox[2] || bbox[1] > bbox[3] {
         return; // covers no pixel center on screen
     }
@@ -301,53 +335,97 @@ fn setup_one(
             top_left |= 1 << i;
         }
     }
-
-    // Barycentric gradients in pixels.
-    let s = p
-        .each_ref()
-        .map(|q| Vec2::new(q.x.to_pixels(), q.y.to_pixels()));
-    let (e1, e2) = (s[1] - s[0], s[2] - s[0]);
-    let det = e1.x * e2.y - e2.x * e1.y;
-    let g = [e2.y / det, -e2.x / det, -e1.y / det, e1.x / det];
-    let z = plane([p[0].z, p[1].z, p[2].z], g);
-    let iw = [p[0].inv_w, p[1].inv_w, p[2].inv_w];
-    let inv_w = plane(iw, g);
-    let vo = order.map(|i| &v[i]);
-    let mut attr = [[0.0f32; 3]; 6];
-    let side = object * 2 + u32::from(!front);
-    match ctx.attributes {
-        Attributes::PositionNormal => {
-            for c in 0..3 {
-                attr[c] = plane(
-                    [vo[0].a[c] * iw[0], vo[1].a[c] * iw[1], vo[2].a[c] * iw[2]],
-                    g,
-                );
-                attr[c + 3] = plane(
-                    [vo[0].b[c] * iw[0], vo[1].b[c] * iw[1], vo[2].b[c] * iw[2]],
-                    g,
-                );
-            }
-        }
-        Attributes::FrontBackColor => {
-            let color = |k: usize| if front { vo[k].a } else { vo[k].b };
-            let cs = [color(0), color(1), color(2)];
-            for c in 0..3 {
-                attr[c] = plane([cs[0][c] * iw[0], cs[1][c] * iw[1], cs[2][c] * iw[2]], g);
-            }
-        }
-    }
+    let g = barycentric_gradients([
+        pixels(xs[0], ys[0]),
+        pixels(xs[1], ys[1]),
+        pixels(xs[2], ys[2]),
+    ]);
     out.raster.push(RasterTri {
         x: xs,
         y: ys,
-        top_left,
-        z,
+        z: plane(v.map(|q| q.z), g),
         bbox,
-    });
-    out.shade.push(ShadeTri {
-        origin: s[0],
-        inv_w,
-        attr,
-        side,
+        verts: order.map(|i| verts[i]),
+        face: tri.face,
+        side: tri.object * 2 + u32::from(!front),
+        top_left,
     });
     rects.push(ctx.grid.tiles_of(bbox));
+}
+
+/// The data of one vertex that the attribute planes need.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VertexAttributes {
+    /// `1 / w_clip`.
+    pub inv_w: f32,
+    /// First attribute.
+    pub a: Vec3,
+    /// Second attribute.
+    pub b: Vec3,
+}
+
+impl VertexSource<'_> {
+    /// The attributes of a vertex reference of a triangle of `chunk`.
+    #[inline]
+    #[must_use]
+    pub fn attributes(&self, chunk: &SetupChunk, r: u32) -> VertexAttributes {
+        if r & EXTRA_VERTEX != 0 {
+            let e = chunk.extra[(r & !EXTRA_VERTEX) as usize];
+            VertexAttributes {
+                inv_w: e.inv_w,
+                a: e.a,
+                b: e.b,
+            }
+        } else {
+            let i = r as usize;
+            VertexAttributes {
+                inv_w: self.vertices.screen[i].inv_w,
+                a: self.a[i],
+                b: self.b[i],
+            }
+        }
+    }
+}
+
+/// The perspective-correct attribute planes of a triangle, set up when it wins a pixel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShadeTri {
+    /// Screen position of vertex 0 in pixels: the origin of the planes.
+    pub origin: Vec2,
+    /// Plane of `1/w`: `[c, d/dx, d/dy]`.
+    pub inv_w: [f32; 3],
+    /// Planes of the six attribute components divided by `w` (`a.xyz`, `b.xyz`).
+    pub attr: [[f32; 3]; 6],
+}
+
+impl ShadeTri {
+    /// Sets up the planes of triangle `tri` whose vertices (in `tri`'s order) carry `v`.
+    #[must_use]
+    pub fn new(tri: &RasterTri, v: [VertexAttributes; 3]) -> Self {
+        let s = [0, 1, 2].map(|i| pixels(tri.x[i], tri.y[i]));
+        let g = barycentric_gradients(s);
+        let iw = v.map(|q| q.inv_w);
+        let mut attr = [[0.0f32; 3]; 6];
+        for c in 0..3 {
+            attr[c] = plane([v[0].a[c] * iw[0], v[1].a[c] * iw[1], v[2].a[c] * iw[2]], g);
+            attr[c + 3] = plane([v[0].b[c] * iw[0], v[1].b[c] * iw[1], v[2].b[c] * iw[2]], g);
+        }
+        Self {
+            origin: s[0],
+            inv_w: plane(iw, g),
+            attr,
+        }
+    }
+
+    /// Evaluates the planes at pixel center `(x, y)` (absolute screen pixels, centers at
+    /// +0.5), returning the perspective-correct attributes `a` and `b`.
+    #[inline]
+    #[must_use]
+    pub fn attributes_at(&self, x: f32, y: f32) -> (Vec3, Vec3) {
+        let (dx, dy) = (x - self.origin.x, y - self.origin.y);
+        let plane = |p: &[f32; 3]| p[0] + p[1] * dx + p[2] * dy;
+        let w = 1.0 / plane(&self.inv_w);
+        let a = self.attr.map(|p| plane(&p) * w);
+        (Vec3::new(a[0], a[1], a[2]), Vec3::new(a[3], a[4], a[5]))
+    }
 }

@@ -7,10 +7,13 @@
 
 use glam::Vec3;
 
-use crate::framebuffer::quantize_rgb;
+use crate::framebuffer::{pack, quantize_rgb};
 use crate::lighting::{Facing, LightSource, Lighting, Material, MaterialPair, SpecularModel};
-use crate::raster::Surface;
-use crate::simd::{F32x8, LANES, Mask8, Vec3x8};
+use crate::raster::Segment;
+use crate::simd::{F32x8, LANES, Mask8, Vec3x8, pack_rgba8};
+
+/// Lights the SIMD kernel evaluates phase by phase (see `Lighting8::shade`).
+const LIGHT_GROUP: usize = 4;
 
 /// Which implementation of the lighting equation runs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -93,7 +96,9 @@ struct Lighting8 {
     lights: Vec<Light8>,
     eye: Vec3x8,
     backward: Vec3x8,
-    global_ambient: Vec3x8,
+    /// `global_ambient`, plus every light's ambient when it is not attenuated (then
+    /// `sum ka La_i = ka sum La_i` is added once).
+    ambient_sum: Vec3x8,
     local_viewer: bool,
     blinn: bool,
     attenuate_ambient: bool,
@@ -131,72 +136,120 @@ impl Lighting8 {
             lights,
             eye: Vec3x8::splat(l.viewer.eye),
             backward: Vec3x8::splat(l.viewer.backward),
-            global_ambient: Vec3x8::splat(l.model.global_ambient),
+            ambient_sum: Vec3x8::splat(if l.model.attenuate_ambient {
+                l.model.global_ambient
+            } else {
+                l.lights
+                    .iter()
+                    .fold(l.model.global_ambient, |acc, x| acc + x.ambient)
+            }),
             local_viewer: l.model.local_viewer,
             blinn: l.model.specular == SpecularModel::Blinn,
             attenuate_ambient: l.model.attenuate_ambient,
         }
     }
 
-    /// The equation of `crate::lighting` for 8 points at once: `p` world positions, `n`
-    /// interpolated normals (normalized here), `m` their materials. Returns the clamped color.
+    /// The equation of `crate::lighting` for `N` groups of 8 points at once: `p` world
+    /// positions, `n` interpolated normals (normalized here), `m` their materials. Returns the
+    /// clamped colors.
+    ///
+    /// The groups are independent; computing them side by side inside each light's step gives
+    /// the processor `N` independent dependency chains (the chain of one light, through two
+    /// square roots, a division and the power, is some 250 cycles long), which is what keeps
+    /// its FMA units busy.
     #[inline(always)]
-    fn shade(&self, p: Vec3x8, n: Vec3x8, m: &Material8) -> Vec3x8 {
-        let n = n.normalize_or_zero();
-        let n = m.flip.select3(-n, n);
-        let v = if self.local_viewer {
-            (self.eye - p).normalize_or_zero()
-        } else {
-            self.backward
-        };
-        let mut color = m.emission + m.ambient.hadamard(self.global_ambient);
-        let shininess_zero = m.shininess.eq(F32x8::ZERO);
-        for light in &self.lights {
-            let (l, att) = if light.point {
-                let (l, d) = (light.at - p).normalize_and_length();
-                let att = match light.attenuation {
-                    Some([a, b, c]) => F32x8::ONE / d.mul_add(c, b).mul_add(d, a),
-                    None => F32x8::ONE,
-                };
-                (l, att)
+    fn shade<const N: usize>(
+        &self,
+        p: &[Vec3x8; N],
+        n: &[Vec3x8; N],
+        m: [&Material8; N],
+    ) -> [Vec3x8; N] {
+        let mut nrm = [Vec3x8::ZERO; N];
+        let mut v = [Vec3x8::ZERO; N];
+        let mut n_dot_v = [F32x8::ZERO; N];
+        let mut color = [Vec3x8::ZERO; N];
+        for k in 0..N {
+            let nk = n[k].normalize_or_zero();
+            nrm[k] = m[k].flip.select3(-nk, nk);
+            v[k] = if self.local_viewer {
+                (self.eye - p[k]).normalize_or_zero()
             } else {
-                (light.at, F32x8::ONE)
+                self.backward
             };
-            let gain = match light.spot {
-                Some((axis, cos_cutoff, exponent)) => {
-                    let c = -l.dot(axis);
-                    let inside = c.ge(cos_cutoff);
-                    att * inside.select(c.max(F32x8::ZERO).pow(exponent), F32x8::ZERO)
+            n_dot_v[k] = nrm[k].dot(v[k]);
+            // ke + ka * (global ambient + the lights' unattenuated ambient)
+            color[k] = m[k].emission + m[k].ambient.hadamard(self.ambient_sum);
+        }
+        // Lights in groups: first every light's geometry (l, n.l, the specular base, the
+        // gain), then all the powers, then the sums. Each phase is made of short independent
+        // chains, which the processor overlaps far better than one long chain per light.
+        for group in self.lights.chunks(LIGHT_GROUP) {
+            for k in 0..N {
+                let mut n_dot_l = [F32x8::ZERO; LIGHT_GROUP];
+                let mut base = [F32x8::ZERO; LIGHT_GROUP];
+                let mut gain = [F32x8::ZERO; LIGHT_GROUP];
+                for (g, light) in group.iter().enumerate() {
+                    let (l, att) = if light.point {
+                        let (l, d) = (light.at - p[k]).normalize_and_length();
+                        let att = match light.attenuation {
+                            Some([a, b, c]) => F32x8::ONE / d.mul_add(c, b).mul_add(d, a),
+                            None => F32x8::ONE,
+                        };
+                        (l, att)
+                    } else {
+                        (light.at, F32x8::ONE)
+                    };
+                    gain[g] = match light.spot {
+                        Some((axis, cos_cutoff, exponent)) => {
+                            let c = -l.dot(axis);
+                            let inside = c.ge(cos_cutoff);
+                            att * inside.select(c.max(F32x8::ZERO).pow(exponent), F32x8::ZERO)
+                        }
+                        None => att,
+                    };
+                    let nk = nrm[k];
+                    n_dot_l[g] = nk.dot(l);
+                    base[g] = if self.blinn {
+                        // n.h with h = (l + v) / |l + v| and |l + v|^2 = 2 + 2 l.v for unit l
+                        // and v; zero where l + v vanishes, like `vectors::halfway`.
+                        let len2 = l.dot(v[k]).mul_add(F32x8::splat(2.0), F32x8::splat(2.0));
+                        let inv = len2
+                            .gt(F32x8::splat(1e-12))
+                            .select(len2.rsqrt(), F32x8::ZERO);
+                        (n_dot_l[g] + n_dot_v[k]) * inv
+                    } else {
+                        // r = 2 (n.l) n - l
+                        let r = nk.mul_add(n_dot_l[g] + n_dot_l[g], -l);
+                        r.dot(v[k])
+                    };
                 }
-                None => att,
-            };
-            let n_dot_l = n.dot(l);
-            let base = if self.blinn {
-                n.dot((l + v).normalize_or_zero())
-            } else {
-                // r = 2 (n.l) n - l
-                let r = n.mul_add(n_dot_l + n_dot_l, -l);
-                r.dot(v)
+                // pow gives 1 for shininess 0.
+                let mut spec = [F32x8::ZERO; LIGHT_GROUP];
+                for g in 0..group.len() {
+                    spec[g] = base[g].max(F32x8::ZERO).pow(m[k].shininess);
+                }
+                let mk = m[k];
+                let mut c = color[k];
+                for (g, light) in group.iter().enumerate() {
+                    // No highlight on the dark side.
+                    let s = n_dot_l[g]
+                        .gt(F32x8::ZERO)
+                        .select(spec[g] * gain[g], F32x8::ZERO);
+                    let d = n_dot_l[g].max(F32x8::ZERO) * gain[g];
+                    c = mk.diffuse.hadamard(light.diffuse).mul_add(d, c);
+                    c = mk.specular.hadamard(light.specular).mul_add(s, c);
+                    if self.attenuate_ambient {
+                        c = mk.ambient.hadamard(light.ambient).mul_add(gain[g], c);
+                    }
+                }
+                color[k] = c;
             }
-            .max(F32x8::ZERO);
-            let lit = n_dot_l.gt(F32x8::ZERO);
-            let spec = shininess_zero.select(F32x8::ONE, base.pow(m.shininess));
-            let spec = lit.select(spec, F32x8::ZERO);
-            let ambient = m.ambient.hadamard(light.ambient);
-            let ambient = if self.attenuate_ambient {
-                ambient * gain
-            } else {
-                ambient
-            };
-            let diffuse = m.diffuse.hadamard(light.diffuse) * (n_dot_l.max(F32x8::ZERO) * gain);
-            let specular = m.specular.hadamard(light.specular) * (spec * gain);
-            color += ambient + diffuse + specular;
         }
-        Vec3x8 {
-            x: color.x.saturate(),
-            y: color.y.saturate(),
-            z: color.z.saturate(),
-        }
+        color.map(|c| Vec3x8 {
+            x: c.x.saturate(),
+            y: c.y.saturate(),
+            z: c.z.saturate(),
+        })
     }
 }
 
@@ -277,13 +330,18 @@ impl ShadeContext {
         (&self.materials[(side / 2) as usize], facing)
     }
 
-    /// The 8 lanes' materials: the precomputed splat when all lanes share a side.
+    /// The 8 lanes' materials: the precomputed splat when all lanes share a side (the common
+    /// case), else gathered lane by lane into `scratch`.
     #[inline(always)]
-    fn material8(&self, sides: &[u32; LANES]) -> std::borrow::Cow<'_, Material8> {
+    fn material8<'a>(
+        &'a self,
+        sides: &[u32; LANES],
+        scratch: &'a mut Option<Material8>,
+    ) -> &'a Material8 {
         if sides.iter().all(|&s| s == sides[0]) {
-            std::borrow::Cow::Borrowed(&self.sides8[sides[0] as usize])
+            &self.sides8[sides[0] as usize]
         } else {
-            std::borrow::Cow::Owned(Material8::gather(sides.map(|s| &self.sides[s as usize])))
+            scratch.insert(Material8::gather(sides.map(|s| &self.sides[s as usize])))
         }
     }
 
@@ -308,7 +366,10 @@ impl ShadeContext {
                     let pp = Vec3x8::from_vecs(std::array::from_fn(|i| p[at(i)]));
                     let nn = Vec3x8::from_vecs(std::array::from_fn(|i| n[at(i)]));
                     let ss: [u32; LANES] = std::array::from_fn(|i| side[at(i)]);
-                    let c = self.lighting8.shade(pp, nn, &self.material8(&ss));
+                    let mut scratch = None;
+                    let [c] =
+                        self.lighting8
+                            .shade(&[pp], &[nn], [self.material8(&ss, &mut scratch)]);
                     for i in 0..LANES.min(len - start) {
                         out.push(c.lane(i));
                     }
@@ -318,65 +379,67 @@ impl ShadeContext {
         }
     }
 
-    /// Quantizes 8 colors to RGB bytes.
+    /// Quantizes 8 colors in `[0, 1]` to packed pixels.
     #[inline(always)]
-    fn quantize8(&self, c: Vec3x8) -> [[u8; 3]; LANES] {
-        let enc = |x: F32x8| if self.srgb { srgb_encode8(x) } else { x };
-        let (r, g, b) = (enc(c.x).to_u8(), enc(c.y).to_u8(), enc(c.z).to_u8());
-        std::array::from_fn(|i| [r[i], g[i], b[i]])
+    fn quantize8(&self, c: Vec3x8) -> [u32; LANES] {
+        if self.srgb {
+            pack_rgba8(srgb_encode8(c.x), srgb_encode8(c.y), srgb_encode8(c.z))
+        } else {
+            pack_rgba8(c.x, c.y, c.z)
+        }
     }
 
-    /// Shades a tile's visible surface per pixel (world position in `a`, normal in `b`) into
-    /// the tile's RGB bytes (indexed by the surface's pixel indices).
-    pub fn shade_surface(&self, kernel: Kernel, surface: &Surface, rgb: &mut [[u8; 3]]) {
-        let len = surface.len();
+    /// Shades a segment per pixel (world position in `a`, normal in `b`) to RGB bytes.
+    /// Uncovered lanes are computed too (they repeat a covered lane) and ignored by callers.
+    #[must_use]
+    pub fn shade_segment(&self, kernel: Kernel, seg: &Segment) -> [u32; LANES] {
+        match kernel {
+            Kernel::Scalar => std::array::from_fn(|i| {
+                let (materials, facing) = self.side(seg.sides[i]);
+                let n = seg.b.lane(i).normalize_or_zero();
+                let c = self.lighting.color_at(materials, seg.a.lane(i), n, facing);
+                pack(quantize_rgb(c, self.srgb))
+            }),
+            Kernel::Simd => {
+                let mut scratch = None;
+                let [c] = self.lighting8.shade(
+                    &[seg.a],
+                    &[seg.b],
+                    [self.material8(&seg.sides, &mut scratch)],
+                );
+                self.quantize8(c)
+            }
+        }
+    }
+
+    /// Shades segments per pixel like [`ShadeContext::shade_segment`]; `out` gets one entry
+    /// per segment.
+    pub fn shade_segments(&self, kernel: Kernel, segs: &[Segment], out: &mut [[u32; LANES]]) {
         match kernel {
             Kernel::Scalar => {
-                for k in 0..len {
-                    let p = Vec3::new(surface.a[0][k], surface.a[1][k], surface.a[2][k]);
-                    let n = Vec3::new(surface.b[0][k], surface.b[1][k], surface.b[2][k]);
-                    let (materials, facing) = self.side(surface.side[k]);
-                    let c = self
-                        .lighting
-                        .color_at(materials, p, n.normalize_or_zero(), facing);
-                    rgb[usize::from(surface.index[k])] = quantize_rgb(c, self.srgb);
+                for (s, o) in segs.iter().zip(out.iter_mut()) {
+                    *o = self.shade_segment(kernel, s);
                 }
             }
             Kernel::Simd => {
-                let load = |v: &[f32], k: usize| {
-                    F32x8::load(v, k).unwrap_or_else(|| {
-                        // The partial last batch: pad with the last value.
-                        F32x8::new(std::array::from_fn(|i| v[(k + i).min(len - 1)]))
-                    })
-                };
-                for k in (0..len).step_by(LANES) {
-                    let p = Vec3x8 {
-                        x: load(&surface.a[0], k),
-                        y: load(&surface.a[1], k),
-                        z: load(&surface.a[2], k),
-                    };
-                    let n = Vec3x8 {
-                        x: load(&surface.b[0], k),
-                        y: load(&surface.b[1], k),
-                        z: load(&surface.b[2], k),
-                    };
-                    let sides: [u32; LANES] =
-                        std::array::from_fn(|i| surface.side[(k + i).min(len - 1)]);
-                    let c = self.lighting8.shade(p, n, &self.material8(&sides));
-                    let q = self.quantize8(c);
-                    for (i, px) in q.iter().enumerate().take(LANES.min(len - k)) {
-                        rgb[usize::from(surface.index[k + i])] = *px;
-                    }
+                for (s, o) in segs.iter().zip(out.iter_mut()) {
+                    *o = self.shade_segment(kernel, s);
                 }
             }
         }
     }
 
-    /// Writes interpolated colors (Gouraud, flat: the color in `a`) into the tile's RGB bytes.
-    pub fn write_colors(&self, surface: &Surface, rgb: &mut [[u8; 3]]) {
-        for k in 0..surface.len() {
-            let c = Vec3::new(surface.a[0][k], surface.a[1][k], surface.a[2][k]);
-            rgb[usize::from(surface.index[k])] = quantize_rgb(c, self.srgb);
+    /// Quantizes a segment's colors (Gouraud, flat: the color in `a`) to RGB bytes, with the
+    /// kernel's quantization (the scalar kernel's sRGB curve uses `powf`).
+    #[must_use]
+    pub fn color_segment(&self, kernel: Kernel, seg: &Segment) -> [u32; LANES] {
+        match kernel {
+            Kernel::Scalar => std::array::from_fn(|i| pack(quantize_rgb(seg.a.lane(i), self.srgb))),
+            Kernel::Simd => self.quantize8(Vec3x8 {
+                x: seg.a.x.saturate(),
+                y: seg.a.y.saturate(),
+                z: seg.a.z.saturate(),
+            }),
         }
     }
 }

@@ -14,10 +14,10 @@
 //! - [`F32x8::rsqrt`]: the hardware estimate (about 12 bits) refined by one Newton step, to
 //!   about 2e-7 relative error, so that normalized vectors are unit to f32 precision on
 //!   every build.
-//! - [`F32x8::pow`]: `2^(e log2 b)` with `log2` from an odd series in `(m-1)/(m+1)` (degree
-//!   9, error below 3e-8 on the mantissa) and `2^f` from a degree-7 polynomial (relative error
-//!   below 3e-9); the relative error of the power is below `2e-7 + 8e-8 |e log2 b|` (below
-//!   2e-5 for a specular base of 0.5 and shininess 128), far inside one 8-bit level.
+//! - [`F32x8::pow`]: `2^(e log2 b)` with `log2` from a degree-8 polynomial in `m - 1` on the
+//!   mantissa `m` in `[sqrt(1/2), sqrt(2))` (absolute error below 1.2e-7) and `2^f` from a
+//!   degree-7 polynomial (relative error below 3e-9); the relative error of the power is below
+//!   `3e-7 + 1e-7 |e|` (2e-5 at shininess 128), far inside one 8-bit level.
 
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
@@ -111,9 +111,11 @@ impl F32x8 {
     #[must_use]
     pub fn rsqrt(self) -> Self {
         let y = self.0.recip_sqrt();
-        // y' = y (1.5 - 0.5 x y^2)
+        // y' = y (1.5 - 0.5 x y^2) = 1.5 y - (0.5 x y^2) y, arranged so that the dependency
+        // chain after the estimate is three operations long.
         let half_x = self.0 * f32x8::splat(0.5);
-        Self(y * (f32x8::splat(1.5) - half_x * y * y))
+        let u = half_x * (y * y);
+        Self(u.mul_neg_add(y, y * f32x8::splat(1.5)))
     }
 
     /// Lane-wise `a < b`.
@@ -160,49 +162,66 @@ impl F32x8 {
         // Split x = m 2^e with m in [sqrt(1/2), sqrt(2)).
         let offset = i32x8::splat(0x3f35_04f3); // bits of sqrt(1/2)
         let shifted = bits - offset;
-        let e = shifted >> 23u32;
-        let m_bits = (shifted & i32x8::splat(0x007f_ffff)) + offset;
-        let m: f32x8 = wide::bytemuck::cast(m_bits);
-        let e = f32x8::from_i32x8(e);
-        // log2(m) = 2/ln2 * atanh(t), t = (m - 1) / (m + 1), |t| < 0.1716.
-        let t = (m - f32x8::ONE) / (m + f32x8::ONE);
-        let t2 = t * t;
-        let series = t2
-            .mul_add(f32x8::splat(1.0 / 9.0), f32x8::splat(1.0 / 7.0))
-            .mul_add(t2, f32x8::splat(1.0 / 5.0))
-            .mul_add(t2, f32x8::splat(1.0 / 3.0))
-            .mul_add(t2, f32x8::ONE);
-        let log_m = t * series * f32x8::splat(2.0 * std::f32::consts::LOG2_E);
+        let e = f32x8::from_i32x8(shifted >> 23u32);
+        let m: f32x8 = wide::bytemuck::cast((shifted & i32x8::splat(0x007f_ffff)) + offset);
+        // log2(m) = x P(x), x = m - 1 in [-0.293, 0.415], P of degree 7 fitted (least squares
+        // on Chebyshev nodes) to log2(1 + x) / x: error below 1.2e-7 in f32. No division;
+        // Estrin's scheme keeps the dependency chain short.
+        const C: [f32; 8] = [
+            1.442_694_8,
+            -0.721_357_6,
+            0.480_932_3,
+            -0.360_064_66,
+            0.286_885_1,
+            -0.250_497_34,
+            0.235_715_54,
+            -0.143_023_82,
+        ];
+        let c = |k: usize| f32x8::splat(C[k]);
+        let x = m - f32x8::ONE;
+        let x2 = x * x;
+        let x4 = x2 * x2;
+        let p01 = x.mul_add(c(1), c(0));
+        let p23 = x.mul_add(c(3), c(2));
+        let p45 = x.mul_add(c(5), c(4));
+        let p67 = x.mul_add(c(7), c(6));
+        let series = x4.mul_add(x2.mul_add(p67, p45), x2.mul_add(p23, p01));
         // Non-positive inputs: a very negative log, so that pow gives 0.
         let positive = self.0.simd_gt(f32x8::ZERO);
-        Self(positive.select(e + log_m, f32x8::splat(-1000.0)))
+        Self(positive.select(x.mul_add(series, e), f32x8::splat(-1000.0)))
     }
 
     /// `2^x`, flushed to 0 below `2^-126` and saturated at `2^127`.
     #[inline(always)]
     #[must_use]
     pub fn exp2(self) -> Self {
+        // Inputs here are at most about 1 (powers of bases <= 1): no upper clamp is needed
+        // below 2^127; the lower clamp keeps the exponent bits valid.
         let x = self
             .0
             .fast_max(f32x8::splat(-126.0))
             .fast_min(f32x8::splat(127.0));
-        let n = x.round();
-        let f = x - n; // [-0.5, 0.5]
-        // 2^f = e^(f ln2), Taylor to degree 7 in f ln2 (error < 3e-9 relative).
-        let y = f * f32x8::splat(std::f32::consts::LN_2);
-        let p = y
-            .mul_add(f32x8::splat(1.0 / 5040.0), f32x8::splat(1.0 / 720.0))
-            .mul_add(y, f32x8::splat(1.0 / 120.0))
-            .mul_add(y, f32x8::splat(1.0 / 24.0))
-            .mul_add(y, f32x8::splat(1.0 / 6.0))
-            .mul_add(y, f32x8::splat(0.5))
-            .mul_add(y, f32x8::ONE)
-            .mul_add(y, f32x8::ONE);
-        let scale_bits = (n.fast_trunc_int() + i32x8::splat(127)) << 23u32;
-        let scale: f32x8 = wide::bytemuck::cast(scale_bits);
-        let r = p * scale;
+        // Round to nearest (the conversion's rounding mode); x is in range, so no fix-ups.
+        let n = x.fast_round_int();
+        let f = x - f32x8::from_i32x8(n); // [-0.5, 0.5]
+        // 2^f = sum (f ln2)^k / k!, k <= 7 (error < 3e-9 relative), by Estrin's scheme.
+        let c = |k: i32| {
+            let fact: f32 = (1..=k).map(|i| i as f32).product();
+            f32x8::splat(std::f32::consts::LN_2.powi(k) / fact)
+        };
+        let f2 = f * f;
+        let f4 = f2 * f2;
+        let p01 = f.mul_add(c(1), f32x8::ONE);
+        let p23 = f.mul_add(c(3), c(2));
+        let p45 = f.mul_add(c(5), c(4));
+        let p67 = f.mul_add(c(7), c(6));
+        let p = f4.mul_add(f2.mul_add(p67, p45), f2.mul_add(p23, p01));
+        let scale: f32x8 = wide::bytemuck::cast((n + i32x8::splat(127)) << 23u32);
         // Below 2^-126 the scale would be a denormal pattern: flush to zero.
-        Self(x.simd_le(f32x8::splat(-126.0)).select(f32x8::ZERO, r))
+        Self(
+            x.simd_le(f32x8::splat(-126.0))
+                .select(f32x8::ZERO, p * scale),
+        )
     }
 
     /// `base^exp` for `base >= 0`, with `0^e = 0` for `e > 0` and `b^0 = 1` for every `b`
@@ -210,24 +229,37 @@ impl F32x8 {
     #[inline(always)]
     #[must_use]
     pub fn pow(self, exp: Self) -> Self {
-        let r = (exp * self.log2()).exp2();
-        let r = Self(self.0.simd_gt(f32x8::ZERO).select(r.0, f32x8::ZERO));
-        exp.eq(Self::ZERO).select(Self::ONE, r)
+        // Non-positive bases have log2 = -1000: exp2 flushes e * -1000 to 0 for e > 0, and
+        // e = 0 gives 2^0 = 1 for every base.
+        (exp * self.log2()).exp2()
     }
 
-    /// Converts `[0, 1]` lanes to 8-bit values `round(x * 255)`.
+    /// Converts `[0, 1]` lanes to 8-bit values `round(x * 255)` (clamping first; NaN gives 0,
+    /// as `max`/`min` return their second operand for NaN).
     #[inline(always)]
     #[must_use]
-    pub fn to_u8(self) -> [u8; LANES] {
+    fn unorm8(self) -> i32x8 {
         let scaled = self
             .saturate()
             .mul_add(Self::splat(255.0), Self::splat(0.5));
-        scaled
-            .0
-            .fast_trunc_int()
-            .to_array()
-            .map(|v| v.clamp(0, 255) as u8)
+        scaled.0.fast_trunc_int()
     }
+
+    /// The 8-bit values `round(clamp(x) * 255)` of the lanes.
+    #[inline(always)]
+    #[must_use]
+    pub fn to_u8(self) -> [u8; LANES] {
+        self.unorm8().to_array().map(|v| v as u8)
+    }
+}
+
+/// Packs three channels in `[0, 1]` into 8-bit RGBA pixels `r | g << 8 | b << 16 | 255 << 24`
+/// (the layout of [`crate::framebuffer::pack`]).
+#[inline(always)]
+#[must_use]
+pub fn pack_rgba8(r: F32x8, g: F32x8, b: F32x8) -> [u32; LANES] {
+    let p = r.unorm8() | (g.unorm8() << 8u32) | (b.unorm8() << 16u32) | i32x8::splat(0xff << 24);
+    p.to_array().map(|v| v as u32)
 }
 
 impl Add for F32x8 {
@@ -607,6 +639,8 @@ mod tests {
         );
         let q = lanes(|i| [0.0, 0.5, 1.0, 2.0, -1.0, 127.4 / 255.0, 0.999, 0.002][i]).to_u8();
         assert_eq!(q, [0, 128, 255, 255, 0, 127, 255, 1]);
+        let px = pack_rgba8(F32x8::ONE, F32x8::splat(0.5), F32x8::ZERO);
+        assert_eq!(px, [0xff00_80ff; 8]);
         assert_eq!(F32x8::load(&[1.0; 7], 0), None);
     }
 }

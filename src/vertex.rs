@@ -1,25 +1,64 @@
-//! Vertex stage: object space to world space and clip space.
+//! Vertex stage: object space to world, clip and screen space, once per vertex.
 //!
 //! Contract: for every object with model matrix `M = T * Rz * Ry * Rx * S` and normal matrix
 //! `N = (M3)^-T`, every vertex gets its clip-space position `P * V * M * p`, its world position
-//! `M * p` and its unit world normal `normalize(N * n)` (zero when the transformed normal is
-//! zero or not finite). All objects' vertices land in one buffer, object after object; the
-//! work is split into fixed-size chunks run in parallel, so the result does not depend on the
-//! number of threads.
+//! `M * p`, its unit world normal `normalize(N * n)` (zero when the transformed normal is zero
+//! or not finite), its clip outcode and, when the outcode is 0 (inside the view volume and
+//! the guard band), its snapped screen position, screen depth and `1/w`. Projecting here,
+//! once per vertex, spares setup three divisions per triangle (a vertex of a closed mesh is
+//! shared by about six triangles). All objects' vertices land in one buffer, object after
+//! object; the work is split into fixed-size chunks run in parallel, so the result does not
+//! depend on the number of threads.
 
 use glam::{Mat3, Mat4, Vec3, Vec4};
 use rayon::prelude::*;
 
+use crate::camera::Viewport;
+use crate::clip::GuardBand;
+use crate::fixed::Fixed;
 use crate::scene::Scene;
 
 /// Vertices processed per parallel work item.
 const CHUNK: usize = 4096;
+
+/// A projected vertex: snapped screen position, screen depth in `[0, 1]` and `1/w`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ScreenVertex {
+    /// Fixed-point x (1/256 pixel).
+    pub x: Fixed,
+    /// Fixed-point y (1/256 pixel, down).
+    pub y: Fixed,
+    /// Screen depth `(z_ndc + 1) / 2`.
+    pub z: f32,
+    /// `1 / w_clip`.
+    pub inv_w: f32,
+}
+
+/// Projects a clip-space position to the screen; `None` if it does not fit (callers only ask
+/// for vertices inside the guard band, for which this always succeeds).
+#[inline]
+#[must_use]
+pub fn project(viewport: &Viewport, c: Vec4) -> Option<ScreenVertex> {
+    let inv_w = 1.0 / c.w;
+    let s = viewport.to_screen(c.truncate() * inv_w);
+    let v = ScreenVertex {
+        x: Fixed::from_pixels(s.x)?,
+        y: Fixed::from_pixels(s.y)?,
+        z: s.z,
+        inv_w,
+    };
+    (v.z.is_finite() && v.inv_w.is_finite()).then_some(v)
+}
 
 /// All transformed vertices of a scene, structure of arrays.
 #[derive(Clone, Debug, Default)]
 pub struct Vertices {
     /// Clip-space positions.
     pub clip: Vec<Vec4>,
+    /// Outcodes against the view volume and guard band (0: inside; see [`GuardBand`]).
+    pub outcode: Vec<u8>,
+    /// Screen positions, valid where the outcode is 0.
+    pub screen: Vec<ScreenVertex>,
     /// World-space positions.
     pub world: Vec<Vec3>,
     /// Unit world-space normals.
@@ -36,9 +75,15 @@ struct ObjectMatrices {
     normal: Mat3,
 }
 
-/// Transforms every object of `scene` by `view_projection` (projection * view).
+/// Transforms every object of `scene` by `view_projection` (projection * view) and projects
+/// the vertices inside `guard` onto `viewport`.
 #[must_use]
-pub fn transform(scene: &Scene, view_projection: Mat4) -> Vertices {
+pub fn transform(
+    scene: &Scene,
+    view_projection: Mat4,
+    viewport: &Viewport,
+    guard: &GuardBand,
+) -> Vertices {
     let mut object_start = Vec::with_capacity(scene.objects.len() + 1);
     let mut total = 0usize;
     for o in &scene.objects {
@@ -61,6 +106,8 @@ pub fn transform(scene: &Scene, view_projection: Mat4) -> Vertices {
 
     let mut out = Vertices {
         clip: vec![Vec4::ZERO; total],
+        outcode: vec![0; total],
+        screen: vec![ScreenVertex::default(); total],
         world: vec![Vec3::ZERO; total],
         normal: vec![Vec3::ZERO; total],
         object_start,
@@ -68,10 +115,12 @@ pub fn transform(scene: &Scene, view_projection: Mat4) -> Vertices {
     let starts = &out.object_start;
     out.clip
         .par_chunks_mut(CHUNK)
+        .zip(out.outcode.par_chunks_mut(CHUNK))
+        .zip(out.screen.par_chunks_mut(CHUNK))
         .zip(out.world.par_chunks_mut(CHUNK))
         .zip(out.normal.par_chunks_mut(CHUNK))
         .enumerate()
-        .for_each(|(chunk, ((clip, world), normal))| {
+        .for_each(|(chunk, ((((clip, outcode), screen), world), normal))| {
             let first = chunk * CHUNK;
             // The object holding vertex `first`: the last start <= first.
             let mut object = starts.partition_point(|&s| s <= first) - 1;
@@ -84,7 +133,16 @@ pub fn transform(scene: &Scene, view_projection: Mat4) -> Vertices {
                 let local = global - starts[object];
                 let m = &matrices[object];
                 let p = mesh.positions[local];
-                clip[k] = m.mvp * p.extend(1.0);
+                let c = m.mvp * p.extend(1.0);
+                clip[k] = c;
+                let mut code = guard.outcode(c);
+                if code == 0 {
+                    match project(viewport, c) {
+                        Some(s) => screen[k] = s,
+                        None => code = u8::MAX,
+                    }
+                }
+                outcode[k] = code;
                 world[k] = m.model.transform_point3(p);
                 normal[k] = (m.normal * mesh.normals[local]).normalize_or_zero();
             }
@@ -98,12 +156,18 @@ mod tests {
     use std::path::Path;
 
     #[test]
-    fn world_positions_and_normals_follow_the_transform() {
-        let text = "[[objects]]\nmesh = { sphere = { radius = 1.0, slices = 4, stacks = 2 } }\n\
+    fn world_positions_normals_and_screen_follow_the_transform() {
+        let text = "[image]\nwidth = 100\nheight = 100\n\
+                    [[objects]]\nmesh = { sphere = { radius = 1.0, slices = 4, stacks = 2 } }\n\
                     translate = [1.0, 2.0, 3.0]\nscale = [2.0, 1.0, 1.0]\n\
                     [[objects]]\nmesh = { sphere = { radius = 1.0, slices = 4, stacks = 2 } }\n";
         let scene = Scene::parse(text, "t", Path::new(".")).unwrap();
-        let v = transform(&scene, Mat4::IDENTITY);
+        let viewport = Viewport {
+            width: 100,
+            height: 100,
+        };
+        let guard = GuardBand::for_viewport(100, 100, crate::fixed::MAX_COORD);
+        let v = transform(&scene, Mat4::IDENTITY, &viewport, &guard);
         let n = scene.objects[0].mesh.positions.len();
         assert_eq!(v.object_start, vec![0, n, 2 * n]);
         // Vertex 6 of the 4x2 sphere is on the equator at f = pi/2: (1, 0, 0).
@@ -115,7 +179,14 @@ mod tests {
             "scale does not tilt this normal"
         );
         assert_eq!(v.clip[6], v.world[6].extend(1.0));
-        // The second object is untransformed.
-        assert!((v.world[n + 6] - Vec3::X).length() < 1e-6);
+        // z = 3 is beyond the far plane of the identity projection.
+        assert_ne!(v.outcode[6], 0);
+        // The second object's equator vertex (1, 0, 0) is at NDC (1, 0): the right edge.
+        assert_eq!(v.outcode[n + 6], 0);
+        assert_eq!(
+            (v.screen[n + 6].x.raw(), v.screen[n + 6].y.raw()),
+            (100 * 256, 50 * 256)
+        );
+        assert_eq!(v.screen[n + 6].z, 0.5);
     }
 }

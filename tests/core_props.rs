@@ -37,7 +37,8 @@ proptest! {
 
     #[test]
     fn halfway_bisects_l_and_v(l in unit(), v in unit()) {
-        prop_assume!((l + v).length() > 1e-3);
+        // Near l = -v the direction of l + v is dominated by the rounding of l and v.
+        prop_assume!((l + v).length() > 0.05);
         let h = halfway(l, v);
         prop_assert!((h.length() - 1.0).abs() < 1e-5);
         prop_assert!((h.dot(l) - h.dot(v)).abs() < 1e-5);
