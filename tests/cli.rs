@@ -1,0 +1,371 @@
+//! The command line: summaries, JSON, and bad input (exit code 2, one paragraph naming what
+//! and where, no output file created or overwritten, never a panic).
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use common::{temp_dir, write};
+
+fn specula(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_specula"))
+        .args(args)
+        .output()
+        .expect("run specula")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+const OK_SCENE: &str = "[image]\nwidth = 32\nheight = 24\n[[lights]]\nposition = [1.0, 2.0, 3.0]\n\
+                        [[objects]]\nmesh = { sphere = { radius = 1.0, slices = 8, stacks = 4 } }\n";
+
+#[test]
+fn render_writes_a_png_and_prints_a_summary() {
+    let dir = temp_dir("cli-ok");
+    let scene = write(&dir, "s.toml", OK_SCENE);
+    let out = dir.join("out.png");
+    let o = specula(&[
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(summary.lines().count(), 1, "one line: {summary}");
+    assert!(
+        summary.contains("48 triangles in") && summary.contains("pixels shaded"),
+        "{summary}"
+    );
+    let img = image::open(&out).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), (32, 24));
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn default_scene_renders_with_size_overrides() {
+    let dir = temp_dir("cli-default");
+    let out = dir.join("demo.png");
+    let o = specula(&[
+        "render",
+        "-o",
+        out.to_str().unwrap(),
+        "--width",
+        "64",
+        "--height",
+        "40",
+        "--threads",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(image::open(&out).unwrap().to_rgb8().dimensions(), (64, 40));
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn frames_and_json_report_the_contract_keys() {
+    let dir = temp_dir("cli-json");
+    let scene = write(&dir, "s.toml", OK_SCENE);
+    let out = dir.join("o.png");
+    let o = specula(&[
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--frames",
+        "3",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let line = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(line.lines().count(), 1);
+    let v: serde_json::Value = serde_json::from_str(line.trim()).expect("one JSON object");
+    for key in [
+        "width",
+        "height",
+        "triangles",
+        "frames",
+        "ms_per_frame_median",
+        "ms_per_frame_min",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}: {line}");
+    }
+    assert_eq!(v["frames"], 3);
+    assert_eq!(v["triangles"], 48);
+    assert!(v["ms_per_frame_min"].as_f64().unwrap() <= v["ms_per_frame_median"].as_f64().unwrap());
+    assert!(v["stages_ms_median"]["raster_cpu"].is_number());
+    assert!(out.exists());
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// Runs a bad scene and checks the error contract. `scene` is the file to pass; `expect` are
+/// fragments the message must contain.
+fn assert_bad(dir: &Path, scene: &Path, expect: &[&str]) {
+    let out = dir.join("existing.png");
+    std::fs::write(&out, b"keep me").unwrap();
+    let o = specula(&[
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "exit code for {}: {err}",
+        scene.display()
+    );
+    assert!(
+        !err.contains("panicked") && !err.contains("backtrace") && !err.contains("internal error"),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "one paragraph: {err}");
+    for e in expect {
+        assert!(
+            err.contains(e),
+            "{} should mention `{e}`: {err}",
+            scene.display()
+        );
+    }
+    assert_eq!(std::fs::read(&out).unwrap(), b"keep me", "output untouched");
+    assert!(o.stdout.is_empty());
+}
+
+fn bad_scene(dir: &Path, name: &str, text: &str, expect: &[&str]) {
+    let p = write(dir, name, text);
+    let mut all = vec![name];
+    all.extend_from_slice(expect);
+    assert_bad(dir, &p, &all);
+}
+
+#[test]
+fn bad_scenes_are_reported_with_file_line_and_key() {
+    let dir = temp_dir("cli-bad");
+    let sphere = "[[objects]]\nmesh = { sphere = { radius = 1.0, slices = 8, stacks = 4 } }\n";
+    let cases: &[(&str, String, &[&str])] = &[
+        ("malformed.toml", "[image\nwidth = 3\n".into(), &[":1:"]),
+        (
+            "unknown_key.toml",
+            "[camera]\nfov = 40.0\n".into(),
+            &[":2:", "fov"],
+        ),
+        (
+            "unknown_section.toml",
+            "[lightning]\nshading = \"phong\"\n".into(),
+            &[":1:", "lightning"],
+        ),
+        (
+            "wrong_type.toml",
+            "[image]\nwidth = \"wide\"\n".into(),
+            &[":2:", "image.width"],
+        ),
+        (
+            "bad_enum.toml",
+            "[lighting]\nspecular = \"cook-torrance\"\n".into(),
+            &[":2:", "lighting.specular", "blinn"],
+        ),
+        (
+            "bad_material.toml",
+            format!("{sphere}material = \"gold\"\n"),
+            &[":3:", "objects[0].material", "gold"],
+        ),
+        (
+            "nan.toml",
+            "[[lights]]\nposition = [0.0, nan, 1.0]\n".into(),
+            &[":2:", "lights[0].position", "finite"],
+        ),
+        (
+            "inf.toml",
+            "[materials.m]\ndiffuse = [inf, 0.0, 0.0]\n".into(),
+            &[":2:", "finite"],
+        ),
+        (
+            "width0.toml",
+            "[image]\nwidth = 0\n".into(),
+            &[":2:", "image.width", "1..=16384"],
+        ),
+        (
+            "width_big.toml",
+            "[image]\nheight = 16385\n".into(),
+            &[":2:", "image.height"],
+        ),
+        (
+            "fov.toml",
+            "[camera]\nfov_y = 0.0\n".into(),
+            &[":2:", "camera.fov_y"],
+        ),
+        (
+            "near.toml",
+            "[camera]\nnear = -1.0\n".into(),
+            &[":2:", "camera.near"],
+        ),
+        (
+            "far.toml",
+            "[camera]\nnear = 5.0\nfar = 5.0\n".into(),
+            &[":3:", "camera.far"],
+        ),
+        (
+            "eye.toml",
+            "[camera]\neye = [1.0, 1.0, 1.0]\ntarget = [1.0, 1.0, 1.0]\n".into(),
+            &[":3:", "camera.target"],
+        ),
+        (
+            "up.toml",
+            "[camera]\neye = [0.0, 5.0, 0.0]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\n"
+                .into(),
+            &[":4:", "camera.up"],
+        ),
+        (
+            "attenuation.toml",
+            "[[lights]]\nposition = [0.0, 1.0, 0.0]\nattenuation = [0.0, 0.0, 0.0]\n".into(),
+            &[":3:", "attenuation"],
+        ),
+        (
+            "direction.toml",
+            "[[lights]]\ndirection = [0.0, 0.0, 0.0]\n".into(),
+            &[":2:", "lights[0].direction"],
+        ),
+        (
+            "shininess.toml",
+            "[materials.m]\nshininess = -2.0\n".into(),
+            &[":2:", "materials.m.shininess"],
+        ),
+        (
+            "tessellation.toml",
+            "[[objects]]\nmesh = { sphere = { slices = 100000, stacks = 100000 } }\n".into(),
+            &[":2:", "objects[0].mesh"],
+        ),
+        (
+            "generator.toml",
+            "[[objects]]\nmesh = { teapot = { size = 1.0 } }\n".into(),
+            &[":2:", "teapot"],
+        ),
+        (
+            "scale.toml",
+            format!("{sphere}scale = 0.0\n"),
+            &[":3:", "objects[0].scale"],
+        ),
+    ];
+    for (name, text, expect) in cases {
+        bad_scene(&dir, name, text, expect);
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn bad_files_are_reported() {
+    let dir = temp_dir("cli-files");
+    // Binary and non-UTF-8 scene files.
+    let bin = dir.join("binary.toml");
+    std::fs::write(&bin, [0x89, b'P', b'N', b'G', 0, 0, 1, 2]).unwrap();
+    assert_bad(&dir, &bin, &["binary.toml", "not a text file"]);
+    let latin = dir.join("latin1.toml");
+    std::fs::write(&latin, b"[image]\nbackground = [0.0, 0.0, 0.0] # caf\xe9\n").unwrap();
+    assert_bad(&dir, &latin, &["latin1.toml", "line 2"]);
+    // A missing scene, and a directory as the scene.
+    assert_bad(&dir, &dir.join("nope.toml"), &["nope.toml"]);
+    assert_bad(&dir, &dir, &["is a directory"]);
+    // Mesh files: missing, a directory, bad statements and indices.
+    let mesh = |name: &str, obj: Option<&str>| -> PathBuf {
+        let scene = format!("[[objects]]\nmesh = \"{name}\"\n");
+        if let Some(obj) = obj {
+            write(&dir, name, obj);
+        }
+        write(&dir, &format!("{name}.toml"), &scene)
+    };
+    std::fs::create_dir_all(dir.join("meshdir.obj")).unwrap();
+    assert_bad(
+        &dir,
+        &mesh("missing.obj", None),
+        &["missing.obj", "objects[0].mesh", ":2:"],
+    );
+    assert_bad(
+        &dir,
+        &mesh("meshdir.obj", None),
+        &["meshdir.obj", "directory"],
+    );
+    assert_bad(
+        &dir,
+        &mesh("zero.obj", Some("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n")),
+        &["zero.obj", ":4:"],
+    );
+    assert_bad(
+        &dir,
+        &mesh("range.obj", Some("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n")),
+        &["range.obj", ":4:"],
+    );
+    assert_bad(
+        &dir,
+        &mesh("short.obj", Some("v 0 0 0\nv 1 0 0\nf 1 2\n")),
+        &["short.obj", ":3:"],
+    );
+    assert_bad(
+        &dir,
+        &mesh("stmt.obj", Some("v 0 0 0\nbogus 1 2 3\n")),
+        &["stmt.obj", ":2:", "bogus"],
+    );
+    assert_bad(
+        &dir,
+        &mesh("nan.obj", Some("v 0 nan 0\n")),
+        &["nan.obj", ":1:"],
+    );
+    let bin_obj = dir.join("bin.obj");
+    std::fs::write(&bin_obj, [b'v', b' ', 0xff, 0xfe, 0]).unwrap();
+    assert_bad(
+        &dir,
+        &mesh("bin.obj", None),
+        &["bin.obj", "not a text file"],
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn bad_options_exit_with_2() {
+    let dir = temp_dir("cli-opts");
+    let scene = write(&dir, "s.toml", OK_SCENE);
+    let out = dir.join("o.png");
+    for args in [
+        vec![
+            "render",
+            scene.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--width",
+            "0",
+        ],
+        vec![
+            "render",
+            scene.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--height",
+            "20000",
+        ],
+        vec![
+            "render",
+            scene.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--threads",
+            "0",
+        ],
+        vec![
+            "render",
+            scene.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--kernel",
+            "gpu",
+        ],
+        vec!["render", scene.to_str().unwrap()],
+    ] {
+        let o = specula(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(!out.exists(), "{args:?}");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
