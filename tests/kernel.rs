@@ -1,0 +1,160 @@
+//! The SIMD kernel against the scalar reference: every term of the equation over random
+//! inputs, whole images of every example scene, and thread-count independence.
+
+mod common;
+
+use std::path::Path;
+
+use glam::Vec3;
+use proptest::prelude::*;
+use specula::lighting::{Light, LightModel, LightSource, Lighting, Material, MaterialPair, SpecularModel, Spot, Viewer};
+use specula::raster::Segment;
+use specula::render::{RenderOptions, render};
+use specula::scene::Scene;
+use specula::shade::{Kernel, ShadeContext};
+use specula::simd::{LANES, Vec3x8};
+
+fn color() -> impl Strategy<Value = Vec3> {
+    (0.0f32..1.0, 0.0f32..1.0, 0.0f32..1.0).prop_map(|(r, g, b)| Vec3::new(r, g, b))
+}
+
+fn vector(scale: f32) -> impl Strategy<Value = Vec3> {
+    (-scale..scale, -scale..scale, -scale..scale).prop_map(|(x, y, z)| Vec3::new(x, y, z))
+}
+
+fn material() -> impl Strategy<Value = Material> {
+    (color(), color(), color(), color(), prop_oneof![Just(0.0f32), 0.5f32..128.0]).prop_map(
+        |(e, a, d, s, shininess)| Material {
+            emission: e * 0.3,
+            ambient: a * 0.5,
+            diffuse: d,
+            specular: s,
+            shininess,
+        },
+    )
+}
+
+fn light() -> impl Strategy<Value = Light> {
+    let source = prop_oneof![
+        vector(6.0).prop_map(LightSource::Point),
+        vector(1.0)
+            .prop_filter("non-zero", |v| v.length() > 0.1)
+            .prop_map(|v| LightSource::Directional(v.normalize())),
+    ];
+    let spot = prop_oneof![
+        Just(None),
+        (vector(1.0).prop_filter("non-zero", |v| v.length() > 0.1), 0.0f32..40.0, 5.0f32..90.0).prop_map(
+            |(d, exponent, cutoff_deg)| Some(Spot {
+                direction: d.normalize(),
+                exponent,
+                cutoff_deg
+            })
+        ),
+    ];
+    (source, color(), color(), color(), (0.2f32..2.0, 0.0f32..0.5, 0.0f32..0.2), spot).prop_map(
+        |(source, ambient, diffuse, specular, (a, b, c), spot)| Light {
+            source,
+            ambient: ambient * 0.3,
+            diffuse,
+            specular,
+            attenuation: Vec3::new(a, b, c),
+            spot: if matches!(source, LightSource::Point(_)) { spot } else { None },
+        },
+    )
+}
+
+fn model() -> impl Strategy<Value = LightModel> {
+    (any::<bool>(), color(), any::<bool>(), any::<bool>(), any::<bool>()).prop_map(
+        |(phong, ga, two_sided, local_viewer, attenuate_ambient)| LightModel {
+            specular: if phong { SpecularModel::Phong } else { SpecularModel::Blinn },
+            global_ambient: ga * 0.3,
+            two_sided,
+            local_viewer,
+            attenuate_ambient,
+        },
+    )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(600))]
+
+    /// Every lane of the SIMD kernel is within one 8-bit level of the reference, over random
+    /// lights (point, directional, spot), materials, light models, sides and points.
+    #[test]
+    fn simd_kernel_matches_the_scalar_reference(
+        model in model(),
+        lights in prop::collection::vec(light(), 0..6),
+        front in material(),
+        back in material(),
+        srgb in any::<bool>(),
+        points in prop::collection::vec(vector(3.0), LANES),
+        normals in prop::collection::vec(vector(1.0), LANES),
+        backs in prop::collection::vec(any::<bool>(), LANES),
+        eye in vector(8.0),
+    ) {
+        let lighting = Lighting {
+            model,
+            lights,
+            viewer: Viewer { eye, backward: Vec3::new(0.3, 0.5, 0.8).normalize() },
+        };
+        let ctx = ShadeContext::new(lighting, vec![MaterialPair { front, back }], srgb);
+        let seg = Segment {
+            mask: 0xff,
+            a: Vec3x8::from_vecs(std::array::from_fn(|i| points[i])),
+            b: Vec3x8::from_vecs(std::array::from_fn(|i| normals[i])),
+            sides: std::array::from_fn(|i| u32::from(backs[i])),
+        };
+        let simd = ctx.shade_segment(Kernel::Simd, &seg);
+        let scalar = ctx.shade_segment(Kernel::Scalar, &seg);
+        for i in 0..LANES {
+            let (a, b) = (specula::framebuffer::unpack(simd[i]), specula::framebuffer::unpack(scalar[i]));
+            prop_assert!(common::channel_diff(a, b) <= 1, "lane {i}: simd {a:?} scalar {b:?}");
+        }
+    }
+}
+
+/// Every scene under `examples/`.
+fn example_scenes() -> Vec<std::path::PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
+    let mut v: Vec<_> = std::fs::read_dir(&dir)
+        .expect("examples/")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn every_example_renders_and_simd_matches_scalar_on_the_whole_image() {
+    let scenes = example_scenes();
+    assert!(!scenes.is_empty());
+    for path in scenes {
+        let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let simd = common::render_with(&scene, Kernel::Simd, false).image.to_framebuffer();
+        let scalar = common::render_with(&scene, Kernel::Scalar, false).image.to_framebuffer();
+        let (mut off_by_two, mut worst) = (0usize, 0u8);
+        for (a, b) in simd.pixels().iter().zip(scalar.pixels()) {
+            let d = a.abs_diff(*b);
+            worst = worst.max(d);
+            off_by_two += usize::from(d == 2);
+        }
+        let pixels = simd.width() * simd.height();
+        assert!(worst <= 2, "{}: a channel differs by {worst}", path.display());
+        assert!(off_by_two * 1000 <= pixels, "{}: {off_by_two} channels off by 2", path.display());
+    }
+}
+
+#[test]
+fn one_and_two_threads_give_the_same_image() {
+    let mut scene = Scene::default_scene();
+    scene.set_size(Some(333), Some(211)).unwrap();
+    let frame = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| render(&scene, &RenderOptions::default())).image
+    };
+    let (one, two) = (frame(1), frame(2));
+    assert_eq!(one.to_framebuffer(), two.to_framebuffer());
+    let four = frame(4);
+    assert_eq!(one, four);
+}
