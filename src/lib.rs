@@ -62,6 +62,7 @@ pub mod bin;
 pub mod camera;
 pub mod clip;
 pub mod fixed;
+pub mod font;
 pub mod framebuffer;
 pub mod lighting;
 pub mod mesh;
