@@ -281,7 +281,7 @@ impl OutlineBuilder for Sink<'_> {
 #[must_use]
 pub fn svg_path_data(path: &Path) -> String {
     let mut d = String::with_capacity(path.len() * 12);
-    let mut point = |d: &mut String, p: tiny_skia::Point| {
+    let point = |d: &mut String, p: tiny_skia::Point| {
         write_number(d, p.x);
         d.push(' ');
         write_number(d, p.y);
@@ -430,10 +430,10 @@ mod tests {
     #[test]
     fn numbers_are_short_and_never_negative_zero() {
         let mut s = String::new();
-        for v in [12.0, 12.5, -0.25, -0.001, 1.004_f32, 3.14159] {
+        for v in [12.0, 12.5, -0.25, -0.001, 1.004_f32, 7.12345] {
             write_number(&mut s, v);
             s.push(',');
         }
-        assert_eq!(s, "12,12.5,-0.25,0,1,3.14,");
+        assert_eq!(s, "12,12.5,-0.25,0,1,7.12,");
     }
 }

@@ -61,6 +61,7 @@
 pub mod bin;
 pub mod camera;
 pub mod clip;
+pub mod draw;
 pub mod fixed;
 pub mod font;
 pub mod framebuffer;
