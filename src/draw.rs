@@ -255,6 +255,17 @@ impl Bounds {
         }
     }
 
+    /// The box both share, `None` when they are disjoint (touching edges give a box of zero
+    /// width or height).
+    #[must_use]
+    pub fn intersection(&self, other: &Self) -> Option<Self> {
+        let b = Self {
+            min: self.min.max(other.min),
+            max: self.max.min(other.max),
+        };
+        b.min.cmple(b.max).all().then_some(b)
+    }
+
     /// The smallest box holding both.
     #[must_use]
     pub fn union(&self, other: &Self) -> Self {
@@ -284,6 +295,18 @@ impl Bounds {
     #[must_use]
     pub fn contains(&self, other: &Self) -> bool {
         other.min.cmpge(self.min).all() && other.max.cmple(self.max).all()
+    }
+
+    /// The point of the box nearest to `p` (`p` itself when inside).
+    #[must_use]
+    pub fn closest_point(&self, p: Vec2) -> Vec2 {
+        p.clamp(self.min, self.max.max(self.min))
+    }
+
+    /// The distance from `p` to the box (`0` inside).
+    #[must_use]
+    pub fn distance_to(&self, p: Vec2) -> f32 {
+        self.closest_point(p).distance(p)
     }
 
     /// Whether the point lies inside the box (edges included).
@@ -388,6 +411,13 @@ pub struct Label {
     /// The label's box once placed (the text is drawn left-aligned in it, baseline at
     /// `min.y + ascent`); `None` until [`Figure::place_labels`] runs.
     pub placed: Option<Bounds>,
+    /// A region the label must stay inside (within the figure), e.g. its side of a surface;
+    /// `None` for the whole figure.
+    pub within: Option<Bounds>,
+    /// A thin line from the item (its nearest point) to the label's box, set by
+    /// [`Figure::place_labels`] when the label had to go far from its item (farther than its
+    /// gap plus 1.5 times its height); `None` otherwise.
+    pub leader: Option<[Vec2; 2]>,
 }
 
 impl Label {
@@ -401,7 +431,16 @@ impl Label {
             style: FontStyle::Regular,
             halo: Some(Color::WHITE),
             placed: None,
+            within: None,
+            leader: None,
         }
+    }
+
+    /// The same label kept inside `region`.
+    #[must_use]
+    pub fn within(mut self, region: Bounds) -> Self {
+        self.within = Some(region);
+        self
     }
 
     /// The same label in the oblique face (math letters).
@@ -439,10 +478,11 @@ pub enum Item {
         /// Label beyond `to`.
         label: Option<Label>,
     },
-    /// An arrow from `from` to its tip `to`: a shaft with butt ends and a filled triangular
-    /// head `5 w` long and `5 w` wide (`w` the width), its point exactly at `to`. The head
-    /// shrinks to 60% of the arrow when the arrow is shorter than the head; an arrow of zero
-    /// length (or with non-finite ends) draws nothing.
+    /// An arrow from `from` to its tip `to`: a shaft with a butt end and a filled triangular
+    /// head `5 w` long and `5 w` wide (`w` the width) with corners rounded by `w / 2`, its
+    /// outermost point exactly at `to`. The head shrinks to 60% of the arrow when the arrow
+    /// is shorter than the head; an arrow of zero length (or with non-finite ends) draws
+    /// nothing.
     Arrow {
         /// Start point (tail).
         from: Vec2,
@@ -565,7 +605,8 @@ impl Item {
         }
     }
 
-    fn label_mut(&mut self) -> Option<&mut Label> {
+    /// The item's label, mutable, if it has one.
+    pub fn label_mut(&mut self) -> Option<&mut Label> {
         match self {
             Self::Line { label, .. } | Self::Arrow { label, .. } | Self::Arc { label, .. } => {
                 label.as_mut()
@@ -770,18 +811,48 @@ fn text_origin(
 
 // ---------------------------------------------------------------- label placement ----
 
-/// A label to place: its box size and where it wants to be.
+/// A place a label may go: beside `anchor`, toward `direction`, at an extra `cost`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LabelRequest {
-    /// The point the label belongs to (an arrow's tip).
+pub struct LabelSpot {
+    /// The point the label belongs to (an arrow's tip, a point on an arc).
     pub anchor: Vec2,
     /// The preferred direction from the anchor to the label (normalized here; zero means up).
     pub direction: Vec2,
+    /// Extra cost of this spot, in pushes (see [`place_labels`]); `0` for the first choice.
+    pub cost: f32,
+}
+
+/// A label to place: its box size and where it may go.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LabelRequest {
+    /// Where the label may go, the first spot the label's own anchor (an empty list means
+    /// the middle of the area, upward).
+    pub spots: Vec<LabelSpot>,
     /// The label box's width and height.
     pub size: Vec2,
     /// Distance kept between the anchor and the box, and half the distance kept between
     /// boxes and from obstacles.
     pub gap: f32,
+    /// A region the box must stay inside besides the placement area, `None` for the area
+    /// alone.
+    pub within: Option<Bounds>,
+}
+
+impl LabelRequest {
+    /// A request with one spot.
+    #[must_use]
+    pub fn new(anchor: Vec2, direction: Vec2, size: Vec2, gap: f32) -> Self {
+        Self {
+            spots: vec![LabelSpot {
+                anchor,
+                direction,
+                cost: 0.0,
+            }],
+            size,
+            gap,
+            within: None,
+        }
+    }
 }
 
 /// A stroke labels keep clear of: the segment from `a` to `b`, `radius` thick on each side.
@@ -817,10 +888,10 @@ const RINGS: usize = 64;
 /// Each label first tries the box just beyond its anchor along its direction: the box whose
 /// nearest point along that direction is `gap` from the anchor. If that box overlaps an
 /// already placed label (kept `gap` apart), an obstacle box or stroke (kept `gap / 2` away),
-/// or is not entirely inside `area`, it tries boxes rotated around the anchor (up to 180
+/// or is not entirely inside `area` (and the request's `within`), it tries boxes rotated around the anchor (up to 180
 /// degrees either way) and pushed outward (in steps of a third of its height, up to 64 steps),
-/// the candidates ordered by cost `pushes + |rotation| / 15 degrees`, and takes the first that
-/// fits.
+/// the candidates ordered by cost `pushes + |rotation| / 15 degrees + spot cost` (for
+/// requests with several [`LabelSpot`]s), and takes the first that fits.
 ///
 /// When nothing fits, the obstacles are ignored (labels still never overlap each other and
 /// stay in `area`); when even that fails (more labels than room), the candidate with the least
@@ -836,45 +907,72 @@ pub fn place_labels(requests: &[LabelRequest], obstacles: &Obstacles, area: Boun
         } else {
             0.0
         };
-        let anchor = if req.anchor.is_finite() {
-            req.anchor
-        } else {
-            area.center()
+        let area = match req.within {
+            Some(w) => area.intersection(&w).unwrap_or(area),
+            None => area,
         };
-        let dir = req.direction.try_normalize().unwrap_or(Vec2::NEG_Y);
         let step = (size.y / 3.0).max(1.0);
-        let mut candidates: Vec<(f32, Bounds)> = Vec::with_capacity(RINGS * ROTATIONS_DEG.len());
-        for ring in 0..RINGS {
-            for rot in ROTATIONS_DEG {
-                let u = Vec2::from_angle(rot.to_radians()).rotate(dir);
-                let extent = u.x.abs() * size.x * 0.5 + u.y.abs() * size.y * 0.5;
-                let center = anchor + u * (gap + ring as f32 * step + extent);
-                let cost = ring as f32 + rot.abs() / 15.0;
-                candidates.push((cost, Bounds::from_center(center, size)));
+        let mut options: Vec<(Vec2, Vec2, f32)> = req
+            .spots
+            .iter()
+            .map(|spot| {
+                let anchor = if spot.anchor.is_finite() {
+                    spot.anchor
+                } else {
+                    area.center()
+                };
+                let cost = if spot.cost.is_finite() {
+                    spot.cost.max(0.0)
+                } else {
+                    0.0
+                };
+                let dir = spot.direction.try_normalize().unwrap_or(Vec2::NEG_Y);
+                (anchor, dir, cost)
+            })
+            .collect();
+        if options.is_empty() {
+            options.push((area.center(), Vec2::NEG_Y, 0.0));
+        }
+        // A stroke that ends at the anchor (the label's own arrow) is kept clear of only up
+        // to `radius + gap` from the anchor: the label box is `gap` from the anchor anyway.
+        let segments: Vec<Vec<Segment>> = options
+            .iter()
+            .map(|(anchor, _, _)| {
+                obstacles
+                    .segments
+                    .iter()
+                    .filter_map(|s| trim_at(*s, *anchor, s.radius + gap))
+                    .collect()
+            })
+            .collect();
+        let mut candidates: Vec<(f32, Bounds, usize)> =
+            Vec::with_capacity(options.len() * RINGS * ROTATIONS_DEG.len());
+        for (k, (anchor, dir, spot_cost)) in options.iter().enumerate() {
+            for ring in 0..RINGS {
+                for rot in ROTATIONS_DEG {
+                    let u = Vec2::from_angle(rot.to_radians()).rotate(*dir);
+                    let extent = u.x.abs() * size.x * 0.5 + u.y.abs() * size.y * 0.5;
+                    let center = *anchor + u * (gap + ring as f32 * step + extent);
+                    let cost = ring as f32 + rot.abs() / 15.0 + spot_cost;
+                    candidates.push((cost, Bounds::from_center(center, size), k));
+                }
             }
         }
         candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
         let clear_of_labels =
             |b: &Bounds| area.contains(b) && !placed.iter().any(|p| b.expand(gap).overlaps(p));
-        // A stroke that ends at the anchor (the label's own arrow) is kept clear of only up
-        // to `radius + gap` from the anchor: the label box is `gap` from the anchor anyway.
-        let segments: Vec<Segment> = obstacles
-            .segments
-            .iter()
-            .filter_map(|s| trim_at(*s, anchor, s.radius + gap))
-            .collect();
-        let clear_of_obstacles = |b: &Bounds| {
+        let clear_of_obstacles = |b: &Bounds, k: usize| {
             let padded = b.expand(gap * 0.5);
             !obstacles.boxes.iter().any(|o| padded.overlaps(o))
-                && !segments
+                && !segments[k]
                     .iter()
                     .any(|s| padded.expand(s.radius).intersects_segment(s.a, s.b))
         };
         let chosen = candidates
             .iter()
-            .find(|(_, b)| clear_of_labels(b) && clear_of_obstacles(b))
-            .or_else(|| candidates.iter().find(|(_, b)| clear_of_labels(b)))
-            .map(|(_, b)| *b)
+            .find(|(_, b, k)| clear_of_labels(b) && clear_of_obstacles(b, *k))
+            .or_else(|| candidates.iter().find(|(_, b, _)| clear_of_labels(b)))
+            .map(|(_, b, _)| *b)
             .unwrap_or_else(|| {
                 let overlap = |b: &Bounds| -> f32 {
                     placed.iter().map(|p| b.overlap_area(p)).sum::<f32>()
@@ -882,13 +980,45 @@ pub fn place_labels(requests: &[LabelRequest], obstacles: &Obstacles, area: Boun
                 };
                 candidates
                     .iter()
-                    .map(|(_, b)| *b)
+                    .map(|(_, b, _)| *b)
                     .min_by(|a, b| overlap(a).total_cmp(&overlap(b)))
-                    .unwrap_or_else(|| Bounds::from_center(anchor, size))
+                    .unwrap_or_else(|| Bounds::from_center(options[0].0, size))
             });
         placed.push(chosen);
     }
     placed
+}
+
+/// Where an arc's label may go: outside the middle of the arc; outside points at 30%, 70%,
+/// 15% and 85% of the sweep (spot cost 1.5 and 3); beside either end, outside the wedge
+/// (cost 4).
+fn arc_spots(center: Vec2, radius: f32, start: f32, end: f32) -> Vec<LabelSpot> {
+    let radial = |f: f32, cost: f32| {
+        let u = Vec2::from_angle(start + (end - start) * f);
+        LabelSpot {
+            anchor: center + u * radius,
+            direction: u,
+            cost,
+        }
+    };
+    let sweep = if end >= start { 1.0 } else { -1.0 };
+    let beside = |a: f32, away: f32| {
+        let u = Vec2::from_angle(a);
+        LabelSpot {
+            anchor: center + u * radius,
+            direction: u + u.perp() * (away * sweep),
+            cost: 4.0,
+        }
+    };
+    vec![
+        radial(0.5, 0.0),
+        radial(0.3, 1.5),
+        radial(0.7, 1.5),
+        radial(0.15, 3.0),
+        radial(0.85, 3.0),
+        beside(end, 1.0),
+        beside(start, -1.0),
+    ]
 }
 
 /// The segment with the end that touches `anchor` (within 0.01 px) shortened by `by`; `None`
@@ -1033,27 +1163,28 @@ impl Figure {
         let mut out = Vec::new();
         for (i, item) in self.items.iter().enumerate() {
             let Some(label) = item.label() else { continue };
-            let (anchor, direction) = match item {
-                Item::Line { from, to, .. } | Item::Arrow { from, to, .. } => (*to, *to - *from),
+            let spots = match item {
+                Item::Line { from, to, .. } | Item::Arrow { from, to, .. } => vec![LabelSpot {
+                    anchor: *to,
+                    direction: *to - *from,
+                    cost: 0.0,
+                }],
                 Item::Arc {
                     center,
                     radius,
                     start_angle,
                     end_angle,
                     ..
-                } => {
-                    let mid = Vec2::from_angle((start_angle + end_angle) * 0.5);
-                    (*center + mid * *radius, mid)
-                }
+                } => arc_spots(*center, *radius, *start_angle, *end_angle),
                 _ => continue,
             };
             out.push((
                 i,
                 LabelRequest {
-                    anchor,
-                    direction,
+                    spots,
                     size: label.box_size(),
                     gap: 0.3 * label.size,
+                    within: label.within,
                 },
             ));
         }
@@ -1064,11 +1195,33 @@ impl Figure {
     /// figure less a 1-pixel margin, clear of [`Figure::obstacles`].
     pub fn place_labels(&mut self) {
         let requests = self.label_requests();
-        let only: Vec<LabelRequest> = requests.iter().map(|(_, r)| *r).collect();
+        let only: Vec<LabelRequest> = requests.iter().map(|(_, r)| r.clone()).collect();
         let boxes = place_labels(&only, &self.obstacles(), self.area().expand(-1.0));
-        for ((i, _), b) in requests.iter().zip(boxes) {
+        for ((i, req), b) in requests.iter().zip(boxes) {
+            // The point of the item nearest the box: an arrow's or line's end, or the
+            // nearest point of an arc.
+            let anchor = req.spots.first().map_or(b.center(), |s| s.anchor);
+            let nearest = match &self.items[*i] {
+                Item::Arc {
+                    center,
+                    radius,
+                    start_angle,
+                    end_angle,
+                    ..
+                } => arc_polyline(*center, *radius, *start_angle, *end_angle)
+                    .unwrap_or_default()
+                    .into_iter()
+                    .min_by(|p, q| b.distance_to(*p).total_cmp(&b.distance_to(*q)))
+                    .unwrap_or(anchor),
+                _ => anchor,
+            };
+            let far = b.distance_to(nearest) > req.gap + 1.5 * req.size.y;
             if let Some(label) = self.items[*i].label_mut() {
                 label.placed = Some(b);
+                label.leader = far.then(|| {
+                    let end = b.expand(0.5 * req.gap).closest_point(nearest);
+                    [nearest, end]
+                });
             }
         }
     }
@@ -1638,6 +1791,17 @@ fn item_shapes(item: &Item) -> Vec<Shape> {
                 });
             }
         };
+        if let Some([from, to]) = label.leader {
+            push_label(
+                Pass::Text,
+                line_path(from, to),
+                stroke_ink(
+                    tint(label.color, 0.35),
+                    (0.06 * label.size).max(0.75),
+                    LineCap::Round,
+                ),
+            );
+        }
         text_shapes(
             &mut push_label,
             &label.text,
@@ -1686,18 +1850,26 @@ fn icon_shapes(
     let outline = Color::from_rgba8(0x3a, 0x3a, 0x3a, 255);
     match kind {
         IconKind::Light => {
-            if let Some(h) = halo {
-                push(Pass::Halo, circle_path(c, 0.5 * s + 0.06 * s), Ink::Fill(h));
-            }
             let ray = Color::from_rgba8(0xc8, 0x8a, 0x00, 255);
-            for i in 0..8 {
-                let u = Vec2::from_angle(i as f32 * std::f32::consts::FRAC_PI_4);
-                push(
-                    Pass::Body,
-                    line_path(c + u * 0.36 * s, c + u * 0.5 * s),
-                    stroke_ink(ray, 0.08 * s, LineCap::Round),
-                );
+            let rays = || {
+                let mut pb = PathBuilder::new();
+                for i in 0..8 {
+                    let u = Vec2::from_angle(i as f32 * std::f32::consts::FRAC_PI_4);
+                    let (a, b) = (c + u * 0.36 * s, c + u * 0.5 * s);
+                    pb.move_to(a.x, a.y);
+                    pb.line_to(b.x, b.y);
+                }
+                pb.finish()
+            };
+            if let Some(h) = halo {
+                push(Pass::Halo, rays(), stroke_ink(h, 0.2 * s, LineCap::Round));
+                push(Pass::Halo, circle_path(c, 0.34 * s), Ink::Fill(h));
             }
+            push(
+                Pass::Body,
+                rays(),
+                stroke_ink(ray, 0.08 * s, LineCap::Round),
+            );
             push(
                 Pass::Body,
                 circle_path(c, 0.25 * s),
@@ -1987,6 +2159,100 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn place_labels_separates_a_crowded_fan_of_requests() {
+        // Six tips 5 degrees apart, 200 px from one point: about 17 px between tips, less
+        // than a label's width.
+        let p = Vec2::new(400.0, 300.0);
+        let requests: Vec<LabelRequest> = (0..6)
+            .map(|i| {
+                let u = Vec2::from_angle((-90.0 + 5.0 * i as f32).to_radians());
+                LabelRequest::new(p + u * 200.0, u, Vec2::new(14.0, 18.0), 5.0)
+            })
+            .collect();
+        let area = Bounds::new(Vec2::ZERO, Vec2::new(800.0, 600.0));
+        let boxes = place_labels(&requests, &Obstacles::default(), area);
+        assert_eq!(boxes.len(), 6);
+        for (i, a) in boxes.iter().enumerate() {
+            assert!(area.contains(a));
+            assert!((a.size() - Vec2::new(14.0, 18.0)).length() < 1e-3);
+            // Each stays near its own tip (within a few label heights).
+            assert!(a.distance_to(requests[i].spots[0].anchor) < 60.0, "{a:?}");
+            for b in &boxes[i + 1..] {
+                assert!(!a.expand(5.0).overlaps(b), "{a:?} {b:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn place_labels_survives_degenerate_requests() {
+        let area = Bounds::new(Vec2::ZERO, Vec2::new(50.0, 50.0));
+        let requests = [
+            LabelRequest::new(Vec2::NAN, Vec2::ZERO, Vec2::new(10.0, 10.0), f32::NAN),
+            LabelRequest::new(
+                Vec2::splat(25.0),
+                Vec2::X,
+                Vec2::new(f32::INFINITY, 5.0),
+                1.0,
+            ),
+            // Bigger than the area: placed anyway, with the least overlap.
+            LabelRequest::new(Vec2::splat(25.0), Vec2::Y, Vec2::new(80.0, 80.0), 1.0),
+            LabelRequest {
+                spots: vec![],
+                ..LabelRequest::new(Vec2::ZERO, Vec2::ZERO, Vec2::splat(4.0), 1.0)
+            },
+        ];
+        let boxes = place_labels(&requests, &Obstacles::default(), area);
+        assert_eq!(boxes.len(), 4);
+        assert!(boxes.iter().all(|b| b.min.is_finite() && b.max.is_finite()));
+    }
+
+    #[test]
+    fn labels_stay_within_their_region() {
+        let mut f = Figure::new(400, 400);
+        let mut arrow = Item::vector_arrow(
+            VectorKind::T,
+            Vec2::splat(200.0),
+            Vec2::new(200.0, 100.0),
+            3.0,
+            20.0,
+        );
+        let below = Bounds::new(Vec2::new(0.0, 120.0), Vec2::splat(400.0));
+        if let Some(l) = arrow.label_mut() {
+            l.within = Some(below);
+        }
+        f.push(arrow);
+        f.place_labels();
+        let (_, b) = &f.labels()[0];
+        assert!(below.contains(b), "{b:?}");
+    }
+
+    #[test]
+    fn a_label_pushed_far_gets_a_leader_from_its_tip() {
+        let mut f = Figure::new(400, 400);
+        let tip = Vec2::new(200.0, 100.0);
+        f.push(Item::vector_arrow(
+            VectorKind::L,
+            Vec2::splat(200.0),
+            tip,
+            3.0,
+            20.0,
+        ));
+        // Keep everything within 60 px of the tip free of labels.
+        f.keep_out
+            .push(Bounds::from_center(tip, Vec2::splat(120.0)));
+        f.place_labels();
+        let (label, b) = &f.labels()[0];
+        assert!(b.distance_to(tip) > 20.0, "{b:?}");
+        let [from, to] = label.leader.expect("a leader");
+        assert_eq!(from, tip);
+        assert!(b.expand(label.size).contains_point(to));
+        // A label next to its tip has none.
+        let mut g = fan(1, 0.0);
+        g.place_labels();
+        assert_eq!(g.labels()[0].0.leader, None);
     }
 
     #[test]
