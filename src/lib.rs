@@ -44,6 +44,9 @@
 //! - [`lighting`]: materials, lights, the light model and the reference [`lighting::shade`].
 //! - [`mesh`]: indexed triangle meshes from Wavefront OBJ files and built-in generators,
 //!   polygon triangulation, and the `normals = "auto" | "smooth" | "flat"` modes.
+//! - [`diagram`]: the 2D textbook figure of `n`, `l`, `v`, `r`, `h`, `t` and their angles,
+//!   computed by [`vectors`], drawn with [`draw`] (figures as PNG and SVG from one list of
+//!   items) and the embedded font of [`font`].
 //!
 //! ```
 //! use glam::Vec3;
@@ -61,6 +64,7 @@
 pub mod bin;
 pub mod camera;
 pub mod clip;
+pub mod diagram;
 pub mod draw;
 pub mod fixed;
 pub mod font;
