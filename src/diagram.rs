@@ -29,6 +29,20 @@
 //!
 //! Every size (arrow length, stroke widths, font sizes, gaps) is proportional to the figure's
 //! size, and everything is vector geometry, so a figure is crisp at any size.
+//!
+//! ```
+//! use specula::diagram::{DiagramSpec, render_png, render_svg, vectors_2d};
+//!
+//! let spec = DiagramSpec::default(); // light 40° left, viewer 30° right, air over glass
+//! let v = vectors_2d(&spec).unwrap();
+//! assert!((v.alpha_deg - 10.0).abs() < 1e-3); // r is 40° right, v is 30° right
+//! let png = render_png(&spec).unwrap();
+//! assert_eq!((png.width(), png.height()), (800, 600));
+//! assert!(render_svg(&spec).unwrap().starts_with("<svg"));
+//!
+//! let bad = DiagramSpec { light_angle_deg: 95.0, ..DiagramSpec::default() };
+//! assert!(render_png(&bad).unwrap_err().to_string().starts_with("light_angle_deg = 95"));
+//! ```
 
 use glam::{Vec2, Vec3};
 use tiny_skia::{Color, Pixmap};

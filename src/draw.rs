@@ -26,7 +26,9 @@
 //! beyond its anchor (an arrow's tip, the middle of an arc) along the preferred direction and,
 //! if that box would overlap another label, an obstacle (text, icon, dot, the
 //! [`Figure::keep_out`] boxes, the strokes of lines, arrows and arcs) or leave the figure, tries
-//! positions rotated around the anchor and pushed outward: see [`place_labels`].
+//! positions rotated around the anchor and pushed outward: see [`place_labels`]. A label may
+//! be kept to a region ([`Label::within`], e.g. its side of a surface); one that had to go
+//! far from its item gets a thin leader line back to it.
 //!
 //! ## Colors
 //!
@@ -1045,8 +1047,13 @@ fn trim_at(s: Segment, anchor: Vec2, by: f32) -> Option<Segment> {
 /// Why a figure could not become a pixmap.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum DrawError {
-    /// tiny-skia cannot allocate a pixmap of this size (zero, or too many bytes).
-    #[error("figure size {width}x{height} cannot be drawn: width and height must be at least 1")]
+    /// tiny-skia cannot make a pixmap of this size: a side is zero, or the width exceeds
+    /// `i32::MAX / 4`.
+    #[error(
+        "figure size {width}x{height} cannot be drawn: both sides must be at least 1 and the \
+         width at most {}",
+        i32::MAX / 4
+    )]
     Size {
         /// Figure width.
         width: u32,
@@ -1276,7 +1283,8 @@ impl Figure {
     ///
     /// # Errors
     ///
-    /// [`DrawError::Size`] when tiny-skia cannot make a pixmap of this size (a zero side).
+    /// [`DrawError::Size`] when tiny-skia cannot make a pixmap of this size (a zero side, or
+    /// a width over `i32::MAX / 4`).
     pub fn to_png_pixmap(&self, background: Color) -> Result<Pixmap, DrawError> {
         let mut pixmap = Pixmap::new(self.width, self.height).ok_or(DrawError::Size {
             width: self.width,
@@ -2390,6 +2398,25 @@ mod tests {
             .compute_tight_bounds()
             .unwrap();
         assert!((b.right() - 100.0).abs() < 0.05 && (b.bottom() - 100.0).abs() < 0.05);
+    }
+
+    #[test]
+    fn a_zero_size_figure_is_an_error() {
+        let e = Figure::new(0, 10).to_png_pixmap(Color::WHITE).unwrap_err();
+        assert_eq!(
+            e,
+            DrawError::Size {
+                width: 0,
+                height: 10
+            }
+        );
+        assert!(
+            e.to_string()
+                .starts_with("figure size 0x10 cannot be drawn"),
+            "{e}"
+        );
+        // The SVG of an empty figure is still a document.
+        assert!(Figure::new(0, 0).to_svg().contains("</svg>"));
     }
 
     #[test]
