@@ -79,10 +79,6 @@ impl GuardBand {
     /// A bit per plane that `c` is outside of (NaN counts as outside every plane).
     #[inline]
     #[must_use]
-    #[expect(
-        clippy::neg_cmp_op_on_partial_ord,
-        reason = "`!(d >= 0)` is deliberately true for NaN: NaN is outside every plane"
-    )]
     pub fn outcode(&self, c: Vec4) -> u8 {
         let d = self.distances(c);
         let mut code = 0u8;

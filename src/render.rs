@@ -206,6 +206,50 @@ impl Prepared {
 
 /// Runs the vertex stage and setup (everything before tiles), recording times.
 pub fn prepare(scene: &Scene, kernel: Kernel, times: &mut StageTimes) -> Prepared {
+    let t = Instant::now();
+    let stage = vertex_stage(scene, kernel);
+    times.vertex = t.elapsed();
+    let t = Instant::now();
+    let chunks = setup_stage(scene, &stage);
+    times.setup = t.elapsed();
+    Prepared {
+        viewport: stage.viewport,
+        grid: stage.grid,
+        vertices: stage.vertices,
+        vertex_colors: stage.vertex_colors,
+        face_colors: stage.face_colors,
+        chunks,
+        shade: stage.shade,
+        mode: scene.shading,
+        background: pack(quantize_rgb(scene.image.background, scene.image.srgb)),
+        triangle_starts: stage.triangle_starts,
+    }
+}
+
+/// The vertex stage's output: transformed vertices, and the vertex (Gouraud) or face (flat)
+/// colors.
+pub struct VertexStage {
+    /// Image size.
+    pub viewport: Viewport,
+    /// Tiles.
+    pub grid: TileGrid,
+    /// Guard band of clipping.
+    pub guard: GuardBand,
+    /// Transformed vertices.
+    pub vertices: Vertices,
+    /// Gouraud: front and back color per vertex.
+    pub vertex_colors: Option<(Vec<Vec3>, Vec<Vec3>)>,
+    /// Flat: front and back color per input triangle.
+    pub face_colors: Option<(Vec<Vec3>, Vec<Vec3>)>,
+    /// Shading context.
+    pub shade: ShadeContext,
+    /// First global triangle index of each object, plus the total.
+    pub triangle_starts: Vec<usize>,
+}
+
+/// Transforms and projects every vertex, and lights vertices (Gouraud) or faces (flat).
+#[must_use]
+pub fn vertex_stage(scene: &Scene, kernel: Kernel) -> VertexStage {
     let viewport = Viewport {
         width: scene.image.width,
         height: scene.image.height,
@@ -219,7 +263,6 @@ pub fn prepare(scene: &Scene, kernel: Kernel, times: &mut StageTimes) -> Prepare
         scene.image.srgb,
     );
 
-    let t = Instant::now();
     let vertices = transform(scene, view_projection, &viewport, &guard);
     let tri_starts = triangle_starts(scene);
     let two_sided = scene.model.two_sided;
@@ -268,19 +311,34 @@ pub fn prepare(scene: &Scene, kernel: Kernel, times: &mut StageTimes) -> Prepare
             ));
         }
     }
-    times.vertex = t.elapsed();
-
-    let t = Instant::now();
-    let ctx = SetupContext {
+    VertexStage {
         viewport,
-        guard,
-        cull: scene.cull,
         grid,
+        guard,
+        vertices,
+        vertex_colors,
+        face_colors,
+        shade,
+        triangle_starts: tri_starts,
+    }
+}
+
+
+/// Clips, sets up and bins every triangle, in fixed-size chunks run in parallel.
+#[must_use]
+pub fn setup_stage(scene: &Scene, stage: &VertexStage) -> Vec<SetupChunk> {
+    let ctx = SetupContext {
+        viewport: stage.viewport,
+        guard: stage.guard,
+        cull: scene.cull,
+        grid: stage.grid,
     };
+    let tri_starts = &stage.triangle_starts;
+    let vertices = &stage.vertices;
     let total = tri_starts[scene.objects.len()];
     let chunk_count = total.div_ceil(CHUNK_TRIANGLES);
-    let src = vertex_source(&vertices, &vertex_colors);
-    let chunks: Vec<SetupChunk> = (0..chunk_count)
+    let src = vertex_source(vertices, &stage.vertex_colors);
+    (0..chunk_count)
         .into_par_iter()
         .map(|c| {
             let range = c * CHUNK_TRIANGLES..((c + 1) * CHUNK_TRIANGLES).min(total);
@@ -298,20 +356,7 @@ pub fn prepare(scene: &Scene, kernel: Kernel, times: &mut StageTimes) -> Prepare
                 }
             })
         })
-        .collect();
-    times.setup = t.elapsed();
-    Prepared {
-        viewport,
-        grid,
-        vertices,
-        vertex_colors,
-        face_colors,
-        chunks,
-        shade,
-        mode: scene.shading,
-        background: pack(quantize_rgb(scene.image.background, scene.image.srgb)),
-        triangle_starts: tri_starts,
-    }
+        .collect()
 }
 
 /// Front colors, and back colors (the same as the front when lighting is one-sided).
