@@ -11,7 +11,12 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use clap::{Parser, Subcommand, ValueEnum};
-use specula::render::{Frame, RenderOptions, StageTimes, render};
+use specula::diagram::{DiagramSpec, render_png, render_svg};
+use specula::draw::VectorKind;
+use specula::explain::explain;
+use specula::framebuffer::Framebuffer;
+use specula::overlay::draw_overlays;
+use specula::render::{Frame, RenderOptions, StageTimes, prepare, render};
 use specula::scene::Scene;
 use specula::shade::Kernel;
 
@@ -30,6 +35,81 @@ struct Cli {
 enum Command {
     /// Render a scene file (or the embedded default scene) to a PNG.
     Render(RenderArgs),
+    /// Explain the shading of one pixel: every vector and term of the equation.
+    Explain(ExplainArgs),
+    /// Draw the textbook figure of n, l, v, r, h and t at a surface point.
+    Diagram(DiagramArgs),
+}
+
+#[derive(clap::Args)]
+struct ExplainArgs {
+    /// Scene file. Without it, the embedded default scene.
+    scene: Option<PathBuf>,
+    /// The pixel, as X,Y (0,0 is the top-left pixel).
+    #[arg(long, value_name = "X,Y", value_parser = parse_pair::<usize>)]
+    pixel: (usize, usize),
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+    /// Refractive indices of the two media for t, as ETA_L,ETA_T.
+    #[arg(long, value_name = "ETA_L,ETA_T", default_value = "1.0,1.5", value_parser = parse_pair::<f32>)]
+    eta: (f32, f32),
+    /// Shading kernel (the 8-bit value reported is the one this kernel writes).
+    #[arg(long, value_enum, default_value = "simd")]
+    kernel: KernelArg,
+    /// Override the image width.
+    #[arg(long, value_name = "W")]
+    width: Option<u32>,
+    /// Override the image height.
+    #[arg(long, value_name = "H")]
+    height: Option<u32>,
+}
+
+#[derive(clap::Args)]
+struct DiagramArgs {
+    /// Output PNG.
+    #[arg(short, long, value_name = "fig.png")]
+    output: PathBuf,
+    /// Angle of l from n in degrees, positive to the left.
+    #[arg(
+        long,
+        value_name = "DEG",
+        default_value_t = 40.0,
+        allow_negative_numbers = true
+    )]
+    light_angle: f32,
+    /// Angle of v from n in degrees, positive to the left.
+    #[arg(long, value_name = "DEG", default_value_t = -30.0, allow_negative_numbers = true)]
+    view_angle: f32,
+    /// Refractive indices above and below the surface, as ETA_L,ETA_T.
+    #[arg(long, value_name = "ETA_L,ETA_T", default_value = "1.0,1.5", value_parser = parse_pair::<f32>)]
+    eta: (f32, f32),
+    /// Which vectors to draw, comma-separated.
+    #[arg(long, value_name = "n,l,v,r,h,t", default_value = "n,l,v,r,h,t")]
+    vectors: String,
+    /// Figure size in pixels, as W,H.
+    #[arg(long, value_name = "W,H", default_value = "800,600", value_parser = parse_pair::<u32>)]
+    size: (u32, u32),
+    /// Also write the same figure as SVG.
+    #[arg(long, value_name = "fig.svg")]
+    svg: Option<PathBuf>,
+    /// Add the relations with the figure's numbers filled in.
+    #[arg(long)]
+    equations: bool,
+}
+
+/// Parses `A,B`.
+fn parse_pair<T: std::str::FromStr>(s: &str) -> Result<(T, T), String> {
+    let mut it = s.split(',').map(str::trim);
+    match (it.next(), it.next(), it.next()) {
+        (Some(a), Some(b), None) => match (a.parse(), b.parse()) {
+            (Ok(a), Ok(b)) => Ok((a, b)),
+            _ => Err(format!("`{s}`: expected two numbers separated by a comma")),
+        },
+        _ => Err(format!(
+            "`{s}`: expected two values separated by a comma, like 1,2"
+        )),
+    }
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -102,6 +182,8 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Render(args) => run_render(&args),
+        Command::Explain(args) => run_explain(&args),
+        Command::Diagram(args) => run_diagram(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -165,10 +247,7 @@ fn run_render(args: &RenderArgs) -> Result<(), Failure> {
     check_output_path(&args.output)?;
     let scene = load_scene(args.scene.as_deref(), args.width, args.height)?;
     let pool = thread_pool(args.threads)?;
-    let kernel = match args.kernel {
-        KernelArg::Scalar => Kernel::Scalar,
-        KernelArg::Simd => Kernel::Simd,
-    };
+    let kernel = kernel_of(args.kernel);
     let tiles_done = AtomicUsize::new(0);
     let finished = AtomicBool::new(false);
     let show_progress = std::io::stdout().is_terminal() && !args.json;
@@ -206,11 +285,12 @@ fn run_render(args: &RenderArgs) -> Result<(), Failure> {
         result
     });
 
-    frame
-        .image
-        .to_framebuffer()
-        .write_png(&args.output)
-        .map_err(Failure::output)?;
+    let mut image = frame.image.to_framebuffer();
+    if !scene.overlays.is_empty() {
+        let prepared = pool.install(|| prepare(&scene, kernel, &mut StageTimes::default()));
+        draw_overlays(&scene, &prepared, kernel, &mut image).map_err(Failure::input)?;
+    }
+    image.write_png(&args.output).map_err(Failure::output)?;
     if args.json {
         println!(
             "{}",
@@ -218,6 +298,74 @@ fn run_render(args: &RenderArgs) -> Result<(), Failure> {
         );
     } else {
         print_summary(&scene, &frame, &args.output, pool.current_num_threads());
+    }
+    Ok(())
+}
+
+fn kernel_of(k: KernelArg) -> Kernel {
+    match k {
+        KernelArg::Scalar => Kernel::Scalar,
+        KernelArg::Simd => Kernel::Simd,
+    }
+}
+
+fn run_explain(args: &ExplainArgs) -> Result<(), Failure> {
+    let scene = load_scene(args.scene.as_deref(), args.width, args.height)?;
+    let (eta_l, eta_t) = args.eta;
+    if !(eta_l.is_finite() && eta_t.is_finite() && eta_l > 0.0 && eta_t > 0.0) {
+        return Err(Failure::input(format!(
+            "--eta {eta_l},{eta_t}: refractive indices must be positive numbers"
+        )));
+    }
+    let (x, y) = args.pixel;
+    let e = explain(&scene, x, y, kernel_of(args.kernel), args.eta).map_err(Failure::input)?;
+    if args.json {
+        println!("{}", e.to_json(&scene));
+    } else {
+        print!("{}", e.to_text(&scene));
+    }
+    Ok(())
+}
+
+fn run_diagram(args: &DiagramArgs) -> Result<(), Failure> {
+    check_output_path(&args.output)?;
+    let vectors = args
+        .vectors
+        .split(',')
+        .filter(|s| !s.trim().is_empty())
+        .map(|s| {
+            VectorKind::parse(s).ok_or_else(|| {
+                Failure::input(format!(
+                    "--vectors: unknown vector `{}`; expected n, l, v, r, h or t",
+                    s.trim()
+                ))
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let spec = DiagramSpec {
+        light_angle_deg: args.light_angle,
+        view_angle_deg: args.view_angle,
+        eta_l: args.eta.0,
+        eta_t: args.eta.1,
+        vectors,
+        width: args.size.0,
+        height: args.size.1,
+        equations: args.equations,
+    };
+    let pixmap = render_png(&spec).map_err(Failure::input)?;
+    let svg = match &args.svg {
+        Some(_) => Some(render_svg(&spec).map_err(Failure::input)?),
+        None => None,
+    };
+    let mut image = Framebuffer::filled(pixmap.width() as usize, pixmap.height() as usize, [0; 3]);
+    for (dst, px) in image.pixels_mut().chunks_exact_mut(3).zip(pixmap.pixels()) {
+        let c = px.demultiply();
+        dst.copy_from_slice(&[c.red(), c.green(), c.blue()]);
+    }
+    image.write_png(&args.output).map_err(Failure::output)?;
+    if let (Some(path), Some(svg)) = (&args.svg, svg) {
+        std::fs::write(path, svg)
+            .map_err(|e| Failure::output(format!("cannot write {}: {e}", path.display())))?;
     }
     Ok(())
 }

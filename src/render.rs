@@ -11,16 +11,20 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
-use glam::Vec3;
+use std::sync::Arc;
+
+use glam::{Mat4, Vec3};
 use rayon::prelude::*;
 
 use crate::bin::{TILE_SIZE, TileGrid};
 use crate::camera::Viewport;
 use crate::clip::GuardBand;
 use crate::fixed::MAX_COORD;
-use crate::framebuffer::{TiledImage, pack, quantize_rgb};
+use crate::framebuffer::{TiledImage, pack, quantize_rgb, unpack};
+use crate::lighting::Facing;
+use crate::mesh::Mesh;
 use crate::raster::{
-    SurfaceSource, TILE_PIXELS, TileBuffers, TileRectPx, raster_tile, resolve_segment,
+    SurfaceSource, TILE_PIXELS, TileBuffers, TileRectPx, raster_tile, resolve_segment, triangle,
 };
 use crate::scene::{Scene, ShadingMode};
 use crate::setup::{
@@ -109,6 +113,40 @@ pub struct Prepared {
     pub background: u32,
     /// First global triangle index of each object, plus the total.
     pub triangle_starts: Vec<usize>,
+    /// Projection * view.
+    pub view_projection: Mat4,
+    /// Each object's mesh (shared with the scene).
+    pub meshes: Vec<Arc<Mesh>>,
+    /// Whether each object's transform mirrors (negative determinant).
+    pub mirror: Vec<bool>,
+}
+
+/// The visible surface at one pixel, read back from the pipeline that renders it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfaceHit {
+    /// Object index.
+    pub object: usize,
+    /// Triangle index within the object's mesh.
+    pub triangle: usize,
+    /// Which side is seen.
+    pub facing: Facing,
+    /// World position.
+    pub p: Vec3,
+    /// Unit world normal of the front side, interpolated as the shading mode does (per-pixel:
+    /// the interpolated vertex normals; Gouraud: the same interpolation at `p`; flat: the face
+    /// normal), before any two-sided flip.
+    pub n: Vec3,
+    /// Screen depth in `[0, 1]`.
+    pub depth: f32,
+}
+
+/// What a pixel of the render is: its written 8-bit value and the surface seen there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Probe {
+    /// The pixel exactly as [`render`] writes it (the same tile code path).
+    pub rgb8: [u8; 3],
+    /// `None` for a background pixel.
+    pub surface: Option<SurfaceHit>,
 }
 
 /// First global triangle index of each object, plus the total.
@@ -143,6 +181,108 @@ fn vertex_source<'a>(
 }
 
 impl Prepared {
+    /// The pixel `(x, y)` as the frame renders it, and the surface seen there: the tile is
+    /// rasterized and shaded by the same code as in [`render`], so `rgb8` is the written
+    /// value bit for bit. `None` outside the image.
+    #[must_use]
+    pub fn probe(&self, x: usize, y: usize, kernel: Kernel) -> Option<Probe> {
+        if x >= self.grid.width || y >= self.grid.height {
+            return None;
+        }
+        let t = (y / TILE_SIZE) * self.grid.tiles_x + x / TILE_SIZE;
+        let i = (y % TILE_SIZE) * TILE_SIZE + x % TILE_SIZE;
+        let mut buffers = TileBuffers::new(false);
+        self.raster(t, &mut buffers);
+        let mut rgb = vec![0u32; TILE_PIXELS];
+        self.shade(t, &buffers, kernel, &mut rgb);
+        let rgb8 = unpack(rgb[i]);
+        let id = buffers.id[i];
+        let Some((chunk, tri)) = triangle(&self.chunks, id) else {
+            return Some(Probe {
+                rgb8,
+                surface: None,
+            });
+        };
+        let object = tri.object();
+        let face = tri.face as usize;
+        let triangle = face - self.triangle_starts[object];
+        let depth = buffers.depth[i];
+        let (px, py) = (x as f32 + 0.5, y as f32 + 0.5);
+        let facing = if tri.is_back() {
+            Facing::Back
+        } else {
+            Facing::Front
+        };
+        // The input triangle's world vertices.
+        let (p, n) = match self.mode {
+            ShadingMode::Phong => {
+                let (p, n) = self.source().shade_tri(chunk, tri).attributes_at(px, py);
+                (p, n.normalize_or_zero())
+            }
+            ShadingMode::Gouraud | ShadingMode::Flat => {
+                let ndc = Vec3::new(
+                    px / self.grid.width as f32 * 2.0 - 1.0,
+                    1.0 - py / self.grid.height as f32 * 2.0,
+                    depth * 2.0 - 1.0,
+                );
+                let p = self.view_projection.inverse().project_point3(ndc);
+                (p, self.input_normal(face, object, p))
+            }
+        };
+        Some(Probe {
+            rgb8,
+            surface: Some(SurfaceHit {
+                object,
+                triangle,
+                facing,
+                p,
+                n,
+                depth,
+            }),
+        })
+    }
+
+    /// The world vertex indices of input triangle `face` of `object`.
+    fn input_vertices(
+        &self,
+        face: usize,
+        object: usize,
+        scene_triangles: &[[u32; 3]],
+    ) -> [usize; 3] {
+        let base = self.vertices.object_start[object];
+        scene_triangles[face - self.triangle_starts[object]].map(|i| base + i as usize)
+    }
+
+    /// The normal a Gouraud or flat pixel stands for at `p`: flat, the face normal; Gouraud,
+    /// the vertex normals interpolated with `p`'s barycentric weights.
+    fn input_normal(&self, face: usize, object: usize, p: Vec3) -> Vec3 {
+        let Some(mesh) = self.meshes.get(object) else {
+            return Vec3::ZERO;
+        };
+        let v = self.input_vertices(face, object, &mesh.triangles);
+        let w = v.map(|i| self.vertices.world[i]);
+        let cross = (w[1] - w[0]).cross(w[2] - w[0]);
+        let face_n = cross.normalize_or_zero()
+            * self
+                .mirror
+                .get(object)
+                .map_or(1.0, |&m| if m { -1.0 } else { 1.0 });
+        if self.mode == ShadingMode::Flat {
+            return face_n;
+        }
+        let area = cross.length_squared();
+        if area == 0.0 {
+            return face_n;
+        }
+        let b1 = (p - w[0]).cross(w[2] - w[0]).dot(cross) / area;
+        let b2 = (w[1] - w[0]).cross(p - w[0]).dot(cross) / area;
+        let b0 = 1.0 - b1 - b2;
+        (self.vertices.normal[v[0]] * b0
+            + self.vertices.normal[v[1]] * b1
+            + self.vertices.normal[v[2]] * b2)
+            .normalize_or_zero()
+    }
+
     /// Where shading reads the visible surface.
     #[must_use]
     pub fn source(&self) -> SurfaceSource<'_> {
@@ -223,6 +363,13 @@ pub fn prepare(scene: &Scene, kernel: Kernel, times: &mut StageTimes) -> Prepare
         mode: scene.shading,
         background: pack(quantize_rgb(scene.image.background, scene.image.srgb)),
         triangle_starts: stage.triangle_starts,
+        view_projection: stage.view_projection,
+        meshes: scene.objects.iter().map(|o| Arc::clone(&o.mesh)).collect(),
+        mirror: scene
+            .objects
+            .iter()
+            .map(|o| o.transform.matrix().determinant() < 0.0)
+            .collect(),
     }
 }
 
@@ -245,6 +392,8 @@ pub struct VertexStage {
     pub shade: ShadeContext,
     /// First global triangle index of each object, plus the total.
     pub triangle_starts: Vec<usize>,
+    /// Projection * view.
+    pub view_projection: Mat4,
 }
 
 /// Transforms and projects every vertex, and lights vertices (Gouraud) or faces (flat).
@@ -320,9 +469,9 @@ pub fn vertex_stage(scene: &Scene, kernel: Kernel) -> VertexStage {
         face_colors,
         shade,
         triangle_starts: tri_starts,
+        view_projection,
     }
 }
-
 
 /// Clips, sets up and bins every triangle, in fixed-size chunks run in parallel.
 #[must_use]

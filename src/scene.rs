@@ -21,6 +21,7 @@ use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
 use toml::Spanned;
 
 use crate::camera::{Camera, CameraError};
+use crate::draw::VectorKind;
 use crate::lighting::{
     Light, LightModel, LightSource, Lighting, Material, MaterialPair, SpecularModel, Spot,
 };
@@ -155,6 +156,34 @@ pub struct Scene {
     pub lights: Vec<Light>,
     /// The objects, in file order (which is also the drawing order).
     pub objects: Vec<Object>,
+    /// Teaching overlays drawn over the render (`[[overlays]]`).
+    pub overlays: Vec<Overlay>,
+}
+
+/// Where an overlay's vectors start.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum OverlayAt {
+    /// The visible surface point at this pixel.
+    Pixel([u32; 2]),
+    /// The surface point nearest to this world point.
+    Point(Vec3),
+}
+
+/// One `[[overlays]]` entry: which shading vectors to draw where (see `docs/scene.md`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Overlay {
+    /// The surface point.
+    pub at: OverlayAt,
+    /// Index of the light whose `l`, `r`, `h`, `t` are drawn.
+    pub light: usize,
+    /// The vectors to draw, in order.
+    pub vectors: Vec<VectorKind>,
+    /// Refractive indices `(eta_l, eta_t)` for `t`.
+    pub eta: (f32, f32),
+    /// Arrow length in pixels (for a vector parallel to the image plane).
+    pub length: f32,
+    /// Draw the angle arcs theta (n, l) and alpha (r, v) with their values.
+    pub angles: bool,
 }
 
 impl Scene {
@@ -505,6 +534,20 @@ struct RawScene {
     materials: BTreeMap<String, RawMaterial>,
     #[serde(default)]
     objects: Vec<RawObject>,
+    #[serde(default)]
+    overlays: Vec<Spanned<RawOverlay>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawOverlay {
+    pixel: Option<Spanned<[i64; 2]>>,
+    point: Option<V3>,
+    light: Option<Spanned<i64>>,
+    vectors: Option<Vec<Spanned<String>>>,
+    eta: Option<Spanned<[Num; 2]>>,
+    length: Option<Spanned<Num>>,
+    angles: Option<bool>,
 }
 
 #[derive(Deserialize, Default)]
@@ -623,7 +666,14 @@ impl RawScene {
             }
             objects.push(object);
         }
+        let overlays = self
+            .overlays
+            .into_iter()
+            .enumerate()
+            .map(|(i, o)| build_overlay(src, i, o, &image, lights.len()))
+            .collect::<Result<Vec<_>, _>>()?;
         Ok(Scene {
+            overlays,
             name: src.name.to_string(),
             image,
             camera,
@@ -774,6 +824,121 @@ fn build_light(src: &Source, i: usize, spanned: Spanned<RawLight>) -> Result<Lig
     Ok(light)
 }
 
+fn build_overlay(
+    src: &Source,
+    i: usize,
+    spanned: Spanned<RawOverlay>,
+    image: &ImageSettings,
+    lights: usize,
+) -> Result<Overlay, SceneError> {
+    let at_span = spanned.span();
+    let o = spanned.into_inner();
+    let key = |k: &str| format!("overlays[{i}].{k}");
+    let at = match (&o.pixel, o.point) {
+        (Some(_), Some(_)) | (None, None) => {
+            return Err(src.invalid(
+                &at_span,
+                &format!("overlays[{i}]"),
+                "an overlay needs exactly one of pixel = [x, y] or point = [x, y, z]",
+            ));
+        }
+        (Some(px), None) => {
+            let [x, y] = *px.get_ref();
+            if !(0..i64::from(image.width)).contains(&x)
+                || !(0..i64::from(image.height)).contains(&y)
+            {
+                return Err(src.invalid(
+                    &px.span(),
+                    &key("pixel"),
+                    format!(
+                        "[{x}, {y}] is outside the {}x{} image; expected 0 <= x < {} and 0 <= y < {}",
+                        image.width, image.height, image.width, image.height
+                    ),
+                ));
+            }
+            OverlayAt::Pixel([x as u32, y as u32])
+        }
+        (None, Some(p)) => OverlayAt::Point(p.0),
+    };
+    let vectors = match o.vectors {
+        None => VectorKind::ALL.to_vec(),
+        Some(v) => v
+            .iter()
+            .map(|name| {
+                VectorKind::parse(name.get_ref()).ok_or_else(|| {
+                    src.invalid(
+                        &name.span(),
+                        &key("vectors"),
+                        format!(
+                            "unknown vector `{}`; expected n, l, v, r, h or t",
+                            name.get_ref()
+                        ),
+                    )
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?,
+    };
+    let needs_light = vectors
+        .iter()
+        .any(|v| !matches!(v, VectorKind::N | VectorKind::V));
+    let light = match &o.light {
+        Some(l) => {
+            let v = *l.get_ref();
+            if v < 0 || v as usize >= lights {
+                return Err(src.invalid(
+                    &l.span(),
+                    &key("light"),
+                    format!(
+                        "light {v} does not exist: the scene has {lights} light(s), numbered from 0"
+                    ),
+                ));
+            }
+            v as usize
+        }
+        None if needs_light && lights == 0 => {
+            return Err(src.invalid(
+                &at_span,
+                &key("vectors"),
+                "l, r, h and t need a light, and the scene has none",
+            ));
+        }
+        None => 0,
+    };
+    let eta = match &o.eta {
+        Some(e) => {
+            let [Num(a), Num(b)] = *e.get_ref();
+            if !(a > 0.0 && b > 0.0) {
+                return Err(src.invalid(
+                    &e.span(),
+                    &key("eta"),
+                    format!("[{a}, {b}]: refractive indices must be > 0"),
+                ));
+            }
+            (a, b)
+        }
+        None => (1.0, 1.5),
+    };
+    let length = match &o.length {
+        Some(l) if !(1.0..=10_000.0).contains(&l.get_ref().0) => {
+            return Err(src.invalid(
+                &l.span(),
+                &key("length"),
+                format!("{} pixels: expected 1..=10000", l.get_ref().0),
+            ));
+        }
+        Some(l) => l.get_ref().0,
+        None => 80.0,
+    };
+    Ok(Overlay {
+        at,
+        light,
+        vectors,
+        eta,
+        length,
+        angles: o.angles.unwrap_or(false),
+    })
+}
+
 impl RawMaterial {
     fn build(self, src: &Source, name: &str) -> Result<Material, SceneError> {
         let d = Material::default();
@@ -854,7 +1019,9 @@ impl RawObject {
                 (MeshKey::File(path.clone()), path.display().to_string())
             }
             MeshSpec::Generated(g) => {
-                let name = format!("{g:?}");
+                // The generator as written in the file, on one line.
+                let text = src.text.get(mesh_span.clone()).unwrap_or("generated mesh");
+                let name = text.split_whitespace().collect::<Vec<_>>().join(" ");
                 (MeshKey::Generated(g), name)
             }
         };
@@ -1052,6 +1219,42 @@ mod tests {
         assert_eq!(text_of(b"a = 1\n"), Ok("a = 1\n"));
         assert_eq!(text_of(b"a = 1\nb\0"), Err(2));
         assert_eq!(text_of(b"x\ny\n\xff"), Err(3));
+    }
+
+    #[test]
+    fn overlays_are_validated() {
+        let base = "[image]\nwidth = 100\nheight = 80\n[[lights]]\nposition = [1.0, 1.0, 1.0]\n";
+        let s = parse(&format!(
+            "{base}[[overlays]]\npixel = [10, 20]\nvectors = [\"n\", \"r\"]\nangles = true\n"
+        ))
+        .unwrap();
+        assert_eq!(s.overlays[0].at, OverlayAt::Pixel([10, 20]));
+        assert_eq!(s.overlays[0].vectors, vec![VectorKind::N, VectorKind::R]);
+        assert_eq!(
+            (s.overlays[0].eta, s.overlays[0].length),
+            ((1.0, 1.5), 80.0)
+        );
+        let e = error(&format!("{base}[[overlays]]\npixel = [100, 20]\n"));
+        assert!(e.contains("overlays[0].pixel") && e.contains(":7:"), "{e}");
+        let e = error(&format!(
+            "{base}[[overlays]]\npixel = [1, 2]\nvectors = [\"q\"]\n"
+        ));
+        assert!(
+            e.contains("overlays[0].vectors") && e.contains("`q`"),
+            "{e}"
+        );
+        let e = error(&format!("{base}[[overlays]]\npixel = [1, 2]\nlight = 3\n"));
+        assert!(e.contains("overlays[0].light"), "{e}");
+        let e = error(&format!(
+            "{base}[[overlays]]\npixel = [1, 2]\npoint = [0.0, 0.0, 0.0]\n"
+        ));
+        assert!(e.contains("exactly one"), "{e}");
+        let e = error(&format!(
+            "{base}[[overlays]]\npoint = [0.0, 0.0, 0.0]\neta = [1.0, 0.0]\n"
+        ));
+        assert!(e.contains("overlays[0].eta"), "{e}");
+        let e = error("[[overlays]]\npixel = [1, 2]\n");
+        assert!(e.contains("need a light"), "{e}");
     }
 
     #[test]

@@ -7,7 +7,9 @@ use std::path::Path;
 
 use glam::Vec3;
 use proptest::prelude::*;
-use specula::lighting::{Light, LightModel, LightSource, Lighting, Material, MaterialPair, SpecularModel, Spot, Viewer};
+use specula::lighting::{
+    Light, LightModel, LightSource, Lighting, Material, MaterialPair, SpecularModel, Spot, Viewer,
+};
 use specula::raster::Segment;
 use specula::render::{RenderOptions, render};
 use specula::scene::Scene;
@@ -23,15 +25,20 @@ fn vector(scale: f32) -> impl Strategy<Value = Vec3> {
 }
 
 fn material() -> impl Strategy<Value = Material> {
-    (color(), color(), color(), color(), prop_oneof![Just(0.0f32), 0.5f32..128.0]).prop_map(
-        |(e, a, d, s, shininess)| Material {
+    (
+        color(),
+        color(),
+        color(),
+        color(),
+        prop_oneof![Just(0.0f32), 0.5f32..128.0],
+    )
+        .prop_map(|(e, a, d, s, shininess)| Material {
             emission: e * 0.3,
             ambient: a * 0.5,
             diffuse: d,
             specular: s,
             shininess,
-        },
-    )
+        })
 }
 
 fn light() -> impl Strategy<Value = Light> {
@@ -43,36 +50,62 @@ fn light() -> impl Strategy<Value = Light> {
     ];
     let spot = prop_oneof![
         Just(None),
-        (vector(1.0).prop_filter("non-zero", |v| v.length() > 0.1), 0.0f32..40.0, 5.0f32..90.0).prop_map(
-            |(d, exponent, cutoff_deg)| Some(Spot {
+        (
+            vector(1.0).prop_filter("non-zero", |v| v.length() > 0.1),
+            0.0f32..40.0,
+            5.0f32..90.0
+        )
+            .prop_map(|(d, exponent, cutoff_deg)| Some(Spot {
                 direction: d.normalize(),
                 exponent,
                 cutoff_deg
-            })
-        ),
+            })),
     ];
-    (source, color(), color(), color(), (0.2f32..2.0, 0.0f32..0.5, 0.0f32..0.2), spot).prop_map(
-        |(source, ambient, diffuse, specular, (a, b, c), spot)| Light {
-            source,
-            ambient: ambient * 0.3,
-            diffuse,
-            specular,
-            attenuation: Vec3::new(a, b, c),
-            spot: if matches!(source, LightSource::Point(_)) { spot } else { None },
-        },
+    (
+        source,
+        color(),
+        color(),
+        color(),
+        (0.2f32..2.0, 0.0f32..0.5, 0.0f32..0.2),
+        spot,
     )
+        .prop_map(
+            |(source, ambient, diffuse, specular, (a, b, c), spot)| Light {
+                source,
+                ambient: ambient * 0.3,
+                diffuse,
+                specular,
+                attenuation: Vec3::new(a, b, c),
+                spot: if matches!(source, LightSource::Point(_)) {
+                    spot
+                } else {
+                    None
+                },
+            },
+        )
 }
 
 fn model() -> impl Strategy<Value = LightModel> {
-    (any::<bool>(), color(), any::<bool>(), any::<bool>(), any::<bool>()).prop_map(
-        |(phong, ga, two_sided, local_viewer, attenuate_ambient)| LightModel {
-            specular: if phong { SpecularModel::Phong } else { SpecularModel::Blinn },
-            global_ambient: ga * 0.3,
-            two_sided,
-            local_viewer,
-            attenuate_ambient,
-        },
+    (
+        any::<bool>(),
+        color(),
+        any::<bool>(),
+        any::<bool>(),
+        any::<bool>(),
     )
+        .prop_map(
+            |(phong, ga, two_sided, local_viewer, attenuate_ambient)| LightModel {
+                specular: if phong {
+                    SpecularModel::Phong
+                } else {
+                    SpecularModel::Blinn
+                },
+                global_ambient: ga * 0.3,
+                two_sided,
+                local_viewer,
+                attenuate_ambient,
+            },
+        )
 }
 
 proptest! {
@@ -131,8 +164,12 @@ fn every_example_renders_and_simd_matches_scalar_on_the_whole_image() {
     assert!(!scenes.is_empty());
     for path in scenes {
         let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
-        let simd = common::render_with(&scene, Kernel::Simd, false).image.to_framebuffer();
-        let scalar = common::render_with(&scene, Kernel::Scalar, false).image.to_framebuffer();
+        let simd = common::render_with(&scene, Kernel::Simd, false)
+            .image
+            .to_framebuffer();
+        let scalar = common::render_with(&scene, Kernel::Scalar, false)
+            .image
+            .to_framebuffer();
         let (mut off_by_two, mut worst) = (0usize, 0u8);
         for (a, b) in simd.pixels().iter().zip(scalar.pixels()) {
             let d = a.abs_diff(*b);
@@ -140,8 +177,16 @@ fn every_example_renders_and_simd_matches_scalar_on_the_whole_image() {
             off_by_two += usize::from(d == 2);
         }
         let pixels = simd.width() * simd.height();
-        assert!(worst <= 2, "{}: a channel differs by {worst}", path.display());
-        assert!(off_by_two * 1000 <= pixels, "{}: {off_by_two} channels off by 2", path.display());
+        assert!(
+            worst <= 2,
+            "{}: a channel differs by {worst}",
+            path.display()
+        );
+        assert!(
+            off_by_two * 1000 <= pixels,
+            "{}: {off_by_two} channels off by 2",
+            path.display()
+        );
     }
 }
 
@@ -150,8 +195,12 @@ fn one_and_two_threads_give_the_same_image() {
     let mut scene = Scene::default_scene();
     scene.set_size(Some(333), Some(211)).unwrap();
     let frame = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| render(&scene, &RenderOptions::default())).image
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| render(&scene, &RenderOptions::default()))
+            .image
     };
     let (one, two) = (frame(1), frame(2));
     assert_eq!(one.to_framebuffer(), two.to_framebuffer());
