@@ -66,6 +66,18 @@ pub struct OverlayGeometry {
     pub angles: Option<(f32, f32)>,
     /// True when `t` was asked for but does not exist (total internal reflection).
     pub total_internal_reflection: bool,
+    /// The drawn angle arcs: name (`θ` or `α`), the value in degrees as printed, and the
+    /// distance on screen between the arc's two ends (0 for a zero angle).
+    pub arcs: Vec<(String, f32, f32)>,
+}
+
+/// Everything [`draw_overlays`] drew.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OverlayResult {
+    /// One entry per overlay.
+    pub overlays: Vec<OverlayGeometry>,
+    /// Every label as placed: its text, color (8-bit RGB) and box.
+    pub labels: Vec<(String, [u8; 3], Bounds)>,
 }
 
 /// The surface point and normal an overlay starts from, and the side seen.
@@ -227,6 +239,7 @@ fn build_one(
         arrows: Vec::new(),
         angles: None,
         total_internal_reflection: false,
+        arcs: Vec::new(),
     };
     let r = l.map(|l| reflect(n, l));
     let h = l.map(|l| halfway(l, v));
@@ -251,6 +264,28 @@ fn build_one(
         };
         let tip = to_screen(&vp, width, height, anchor.p + dir * k);
         if !tip.is_finite() {
+            continue;
+        }
+        if (tip - p_screen).length() < 0.1 * overlay.length {
+            // Along the line of sight (v always is, with a local viewer): the physicist's
+            // "out of the page" mark, a ring around p in the vector's color, labelled.
+            let mut label = Label::new(
+                format!("{} (toward the eye)", kind.label()),
+                0.8 * label_size,
+                vector_color(kind),
+            );
+            label.halo = Some(Color::WHITE);
+            figure.push(Item::Arc {
+                center: p_screen,
+                radius: 0.14 * overlay.length,
+                start_angle: 0.0,
+                end_angle: std::f32::consts::TAU,
+                color: vector_color(kind),
+                width: 0.8 * stroke,
+                halo: Some(Color::WHITE),
+                label: Some(label),
+            });
+            geometry.arrows.push((kind, dir, tip));
             continue;
         }
         let mut arrow = Item::vector_arrow(kind, p_screen, tip, stroke, label_size);
@@ -297,6 +332,10 @@ fn build_one(
                     Color::BLACK,
                 );
                 label.halo = Some(Color::WHITE);
+                let (first, last) = (points[0], points[steps]);
+                geometry
+                    .arcs
+                    .push((name.to_string(), shown, (last - first).length()));
                 let mid = steps / 2;
                 for (i, seg) in points.windows(2).enumerate() {
                     figure.push(Item::Line {
@@ -328,9 +367,12 @@ pub fn draw_overlays(
     prepared: &Prepared,
     kernel: Kernel,
     image: &mut Framebuffer,
-) -> Result<Vec<OverlayGeometry>, OverlayError> {
+) -> Result<OverlayResult, OverlayError> {
     if scene.overlays.is_empty() {
-        return Ok(Vec::new());
+        return Ok(OverlayResult {
+            overlays: Vec::new(),
+            labels: Vec::new(),
+        });
     }
     let (w, h) = (image.width(), image.height());
     let canvas = || OverlayError::Canvas {
@@ -396,7 +438,18 @@ pub fn draw_overlays(
     {
         dst.copy_from_slice(&src[..3]);
     }
-    Ok(out)
+    let labels = figure
+        .labels()
+        .into_iter()
+        .map(|(label, b)| {
+            let c = label.color.to_color_u8();
+            (label.text, [c.red(), c.green(), c.blue()], b)
+        })
+        .collect();
+    Ok(OverlayResult {
+        overlays: out,
+        labels,
+    })
 }
 
 #[cfg(test)]
