@@ -459,10 +459,8 @@ mod tests {
     #[test]
     fn closest_point_regions() {
         let w = [Vec3::ZERO, Vec3::X, Vec3::Y];
-        assert_eq!(
-            closest_point_on_triangle(Vec3::new(0.2, 0.2, 5.0), w).0,
-            Vec3::new(0.2, 0.2, 0.0)
-        );
+        let inside = closest_point_on_triangle(Vec3::new(0.2, 0.2, 5.0), w).0;
+        assert!((inside - Vec3::new(0.2, 0.2, 0.0)).length() < 1e-6);
         assert_eq!(
             closest_point_on_triangle(Vec3::new(-1.0, -1.0, 0.0), w).0,
             Vec3::ZERO

@@ -22,7 +22,7 @@ use glam::Vec3;
 use crate::bin::TILE_SIZE;
 use crate::fixed::{FIXED_HALF, FIXED_ONE};
 use crate::setup::{LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, ShadeTri, VertexSource};
-use crate::simd::{F32x8, LANES, Vec3x8};
+use crate::simd::{F32x8, LANES, Mask8, Vec3x8, lanes_not_equal};
 
 /// Pixels of a full tile.
 pub const TILE_PIXELS: usize = TILE_SIZE * TILE_SIZE;
@@ -280,6 +280,64 @@ impl SurfaceSource<'_> {
     }
 }
 
+/// Entries of a [`PlaneCache`] (a power of two).
+const CACHE_ENTRIES: usize = 64;
+
+/// The attribute planes of recently resolved triangles, direct-mapped by triangle id, so that
+/// a triangle covering many segments of a tile is set up once. Valid for one frame; cleared
+/// per tile.
+#[derive(Clone, Debug)]
+pub struct PlaneCache {
+    ids: [u32; CACHE_ENTRIES],
+    planes: Vec<ShadeTri>,
+}
+
+impl Default for PlaneCache {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl PlaneCache {
+    /// An empty cache.
+    #[must_use]
+    pub fn new() -> Self {
+        Self {
+            ids: [NO_TRIANGLE; CACHE_ENTRIES],
+            planes: vec![
+                ShadeTri {
+                    origin: glam::Vec2::ZERO,
+                    inv_w: [0.0; 3],
+                    attr: [[0.0; 3]; 6],
+                };
+                CACHE_ENTRIES
+            ],
+        }
+    }
+
+    /// Forgets every entry.
+    pub fn clear(&mut self) {
+        self.ids = [NO_TRIANGLE; CACHE_ENTRIES];
+    }
+
+    /// The planes of triangle `id`, set up on a miss.
+    #[inline]
+    fn get(
+        &mut self,
+        src: &SurfaceSource,
+        id: u32,
+        chunk: &SetupChunk,
+        tri: &RasterTri,
+    ) -> ShadeTri {
+        let slot = id as usize & (CACHE_ENTRIES - 1);
+        if self.ids[slot] != id {
+            self.ids[slot] = id;
+            self.planes[slot] = src.shade_tri(chunk, tri);
+        }
+        self.planes[slot]
+    }
+}
+
 /// Eight pixels of a tile row: which are covered, and the visible surface's attributes.
 #[derive(Clone, Copy, Debug)]
 pub struct Segment {
@@ -300,104 +358,82 @@ pub fn resolve_segment(
     tile: &TileRectPx,
     buf: &TileBuffers,
     src: &SurfaceSource,
+    cache: &mut PlaneCache,
     x: usize,
     y: usize,
 ) -> Option<Segment> {
     let i = y * TILE_SIZE + x;
     let ids: &[u32; LANES] = buf.id.get(i..i + LANES)?.try_into().ok()?;
-    let mut mask = 0u8;
-    for (lane, &id) in ids.iter().enumerate() {
-        if id != NO_TRIANGLE {
-            mask |= 1 << lane;
-        }
-    }
+    let mask = lanes_not_equal(ids, NO_TRIANGLE);
     if mask == 0 {
         return None;
     }
-    let first = ids[mask.trailing_zeros() as usize];
-    let uniform = ids.iter().all(|&id| id == first || id == NO_TRIANGLE);
     let px = (tile.x0 + x) as f32 + 0.5;
     let py = (tile.y0 + y) as f32 + 0.5;
-    if uniform {
-        let (chunk, tri) = triangle(src.chunks, first)?;
-        let sides = [tri.side; LANES];
-        if let Some((front, back)) = src.faces {
+    // One SIMD evaluation per distinct triangle in the segment (usually one, two or three),
+    // its lanes selected; uncovered lanes take the first triangle's values.
+    let mut seg = Segment {
+        mask,
+        a: Vec3x8::ZERO,
+        b: Vec3x8::ZERO,
+        sides: [0; LANES],
+    };
+    let mut remaining = mask;
+    let mut first = true;
+    while remaining != 0 {
+        let id = ids[remaining.trailing_zeros() as usize];
+        let lanes = !lanes_not_equal(ids, id);
+        let (chunk, tri) = triangle(src.chunks, id)?;
+        let (a, b) = if let Some((front, back)) = src.faces {
             let face = tri.face as usize;
             let c = if tri.is_back() {
                 back.get(face)?
             } else {
                 front.get(face)?
             };
-            return Some(Segment {
-                mask,
-                a: Vec3x8::splat(*c),
-                b: Vec3x8::ZERO,
-                sides,
-            });
-        }
-        let t = src.shade_tri(chunk, tri);
-        let dx = F32x8::new(std::array::from_fn(|k| px + k as f32 - t.origin.x));
-        let dy = F32x8::splat(py - t.origin.y);
-        let plane = |p: &[f32; 3]| {
-            dx.mul_add(
-                F32x8::splat(p[1]),
-                dy.mul_add(F32x8::splat(p[2]), F32x8::splat(p[0])),
+            (Vec3x8::splat(*c), Vec3x8::ZERO)
+        } else {
+            let t = cache.get(src, id, chunk, tri);
+            let dx = F32x8::new(std::array::from_fn(|k| px + k as f32 - t.origin.x));
+            let dy = F32x8::splat(py - t.origin.y);
+            let plane = |p: &[f32; 3]| {
+                dx.mul_add(
+                    F32x8::splat(p[1]),
+                    dy.mul_add(F32x8::splat(p[2]), F32x8::splat(p[0])),
+                )
+            };
+            let w = F32x8::ONE / plane(&t.inv_w);
+            let v = |c: usize| plane(&t.attr[c]) * w;
+            (
+                Vec3x8 {
+                    x: v(0),
+                    y: v(1),
+                    z: v(2),
+                },
+                Vec3x8 {
+                    x: v(3),
+                    y: v(4),
+                    z: v(5),
+                },
             )
         };
-        let w = F32x8::ONE / plane(&t.inv_w);
-        let v = |c: usize| plane(&t.attr[c]) * w;
-        return Some(Segment {
-            mask,
-            a: Vec3x8 {
-                x: v(0),
-                y: v(1),
-                z: v(2),
-            },
-            b: Vec3x8 {
-                x: v(3),
-                y: v(4),
-                z: v(5),
-            },
-            sides,
-        });
-    }
-    // Mixed triangles: per lane, setting up each distinct triangle once.
-    let mut a = [Vec3::ZERO; LANES];
-    let mut b = [Vec3::ZERO; LANES];
-    let mut sides = [0u32; LANES];
-    let mut last: Option<(u32, ShadeTri)> = None;
-    for lane in 0..LANES {
-        let id = if ids[lane] == NO_TRIANGLE {
-            first
+        // The first triangle fills every lane (covered or not), the others only theirs.
+        let take = if first { 0xff } else { lanes };
+        if take == 0xff {
+            seg.a = a;
+            seg.b = b;
         } else {
-            ids[lane]
-        };
-        let (chunk, tri) = triangle(src.chunks, id)?;
-        sides[lane] = tri.side;
-        let x = px + lane as f32;
-        if let Some((front, back)) = src.faces {
-            let face = tri.face as usize;
-            a[lane] = if tri.is_back() {
-                *back.get(face)?
-            } else {
-                *front.get(face)?
-            };
-            continue;
+            let m = Mask8::from_bits(take);
+            seg.a = m.select3(a, seg.a);
+            seg.b = m.select3(b, seg.b);
         }
-        let t = match last {
-            Some((lid, t)) if lid == id => t,
-            _ => {
-                let t = src.shade_tri(chunk, tri);
-                last = Some((id, t));
-                t
+        for (lane, side) in seg.sides.iter_mut().enumerate() {
+            if take & (1 << lane) != 0 {
+                *side = tri.side;
             }
-        };
-        (a[lane], b[lane]) = t.attributes_at(x, py);
+        }
+        first = false;
+        remaining &= !lanes;
     }
-    Some(Segment {
-        mask,
-        a: Vec3x8::from_vecs(a),
-        b: Vec3x8::from_vecs(b),
-        sides,
-    })
+    Some(seg)
 }

@@ -24,7 +24,8 @@ use crate::framebuffer::{TiledImage, pack, quantize_rgb, unpack};
 use crate::lighting::Facing;
 use crate::mesh::Mesh;
 use crate::raster::{
-    SurfaceSource, TILE_PIXELS, TileBuffers, TileRectPx, raster_tile, resolve_segment, triangle,
+    PlaneCache, SurfaceSource, TILE_PIXELS, TileBuffers, TileRectPx, raster_tile, resolve_segment,
+    triangle,
 };
 use crate::scene::{Scene, ShadingMode};
 use crate::setup::{
@@ -314,11 +315,12 @@ impl Prepared {
     pub fn shade(&self, t: usize, buffers: &TileBuffers, kernel: Kernel, rgb: &mut [u32]) -> u64 {
         let rect = self.tile_rect(t);
         let src = self.source();
+        let mut cache = PlaneCache::new();
         let mut shaded = 0u64;
         rgb.fill(self.background);
         for y in 0..rect.h {
             for x in (0..rect.w).step_by(LANES) {
-                let Some(seg) = resolve_segment(&rect, buffers, &src, x, y) else {
+                let Some(seg) = resolve_segment(&rect, buffers, &src, &mut cache, x, y) else {
                     continue;
                 };
                 let colors = match self.mode {

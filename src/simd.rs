@@ -253,6 +253,14 @@ impl F32x8 {
     }
 }
 
+/// Bit `i` set where `ids[i] != none`: which lanes of a segment are covered.
+#[inline(always)]
+#[must_use]
+pub fn lanes_not_equal(ids: &[u32; LANES], none: u32) -> u8 {
+    let eq = wide::u32x8::new(*ids).simd_eq(wide::u32x8::splat(none));
+    !(eq.to_bitmask() as u8)
+}
+
 /// Packs three channels in `[0, 1]` into 8-bit RGBA pixels `r | g << 8 | b << 16 | 255 << 24`
 /// (the layout of [`crate::framebuffer::pack`]).
 #[inline(always)]
@@ -325,6 +333,15 @@ impl Mask8 {
     pub fn from_bools(b: [bool; LANES]) -> Self {
         let t = Self::all_true().0.to_array()[0];
         Self(f32x8::new(b.map(|x| if x { t } else { 0.0 })))
+    }
+
+    /// A mask from one bit per lane (lane 0 in bit 0).
+    #[inline(always)]
+    #[must_use]
+    pub fn from_bits(bits: u8) -> Self {
+        let lane_bits = wide::i32x8::new([1, 2, 4, 8, 16, 32, 64, 128]);
+        let set = (wide::i32x8::splat(i32::from(bits)) & lane_bits).simd_eq(lane_bits);
+        Self(wide::bytemuck::cast(set))
     }
 
     /// `if self { a } else { b }` per lane.
@@ -639,6 +656,7 @@ mod tests {
         );
         let q = lanes(|i| [0.0, 0.5, 1.0, 2.0, -1.0, 127.4 / 255.0, 0.999, 0.002][i]).to_u8();
         assert_eq!(q, [0, 128, 255, 255, 0, 127, 255, 1]);
+        assert_eq!(lanes_not_equal(&[7, 9, 9, 7, 7, 7, 7, 1], 7), 0b1000_0110);
         let px = pack_rgba8(F32x8::ONE, F32x8::splat(0.5), F32x8::ZERO);
         assert_eq!(px, [0xff00_80ff; 8]);
         assert_eq!(F32x8::load(&[1.0; 7], 0), None);

@@ -1,0 +1,147 @@
+//! One group per stage of the pipeline, plus whole frames.
+//!
+//! Scenes: `benches/scenes/perf_*.toml`, copies of the llvmpipe harness's perf scenes (7 x 4
+//! spheres and a back quad filling a 1920x1080 frame, 4 attenuated point lights, per-pixel
+//! Blinn-Phong), with about 10k, 100k and 1M triangles.
+//!
+//! ```sh
+//! cargo bench --bench pipeline              # everything
+//! cargo bench --bench pipeline -- frame/    # whole frames only
+//! ```
+
+use std::path::Path;
+use std::time::Duration;
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use specula::raster::TileBuffers;
+use specula::render::{RenderOptions, StageTimes, prepare, render, setup_stage, vertex_stage};
+use specula::scene::Scene;
+use specula::shade::Kernel;
+
+fn load(name: &str) -> Scene {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("benches/scenes")
+        .join(format!("{name}.toml"));
+    Scene::load(&path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+const SCENES: [&str; 3] = ["perf_10k", "perf_100k", "perf_1m"];
+
+fn pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("thread pool")
+}
+
+/// Vertex transform, projection and outcodes (the clip test), on both cores.
+fn vertex_clip(c: &mut Criterion) {
+    let mut g = c.benchmark_group("vertex+clip");
+    g.sample_size(20).measurement_time(Duration::from_secs(3));
+    for name in SCENES {
+        let scene = load(name);
+        g.throughput(Throughput::Elements(scene.triangle_count() as u64));
+        g.bench_function(name, |b| {
+            b.iter(|| vertex_stage(&scene, Kernel::Simd).vertices.clip.len())
+        });
+    }
+    g.finish();
+}
+
+/// Clipping, triangle setup and binning, on both cores.
+fn setup_bin(c: &mut Criterion) {
+    let mut g = c.benchmark_group("setup+bin");
+    g.sample_size(20).measurement_time(Duration::from_secs(3));
+    for name in SCENES {
+        let scene = load(name);
+        let stage = vertex_stage(&scene, Kernel::Simd);
+        g.throughput(Throughput::Elements(scene.triangle_count() as u64));
+        g.bench_function(name, |b| b.iter(|| setup_stage(&scene, &stage).len()));
+    }
+    g.finish();
+}
+
+/// Rasterizing every tile of the frame (depth test and triangle ids), one core.
+fn raster(c: &mut Criterion) {
+    let mut g = c.benchmark_group("raster");
+    g.sample_size(15).measurement_time(Duration::from_secs(4));
+    for name in SCENES {
+        let scene = load(name);
+        let prepared = prepare(&scene, Kernel::Simd, &mut StageTimes::default());
+        let mut buffers = TileBuffers::new(false);
+        g.throughput(Throughput::Elements(scene.triangle_count() as u64));
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                for t in 0..prepared.grid.len() {
+                    prepared.raster(t, &mut buffers);
+                }
+                buffers.depth[0]
+            });
+        });
+    }
+    g.finish();
+}
+
+/// Resolving and shading every tile of a rasterized 1920x1080 frame (4 lights), one core:
+/// the scalar reference against the SIMD kernel.
+fn shade_frame(c: &mut Criterion) {
+    let mut g = c.benchmark_group("shade_frame");
+    g.sample_size(10).measurement_time(Duration::from_secs(5));
+    let scene = load("perf_100k");
+    let prepared = prepare(&scene, Kernel::Simd, &mut StageTimes::default());
+    let tiles: Vec<TileBuffers> = (0..prepared.grid.len())
+        .map(|t| {
+            let mut b = TileBuffers::new(false);
+            prepared.raster(t, &mut b);
+            b
+        })
+        .collect();
+    g.throughput(Throughput::Elements(
+        (prepared.grid.width * prepared.grid.height) as u64,
+    ));
+    let mut rgb = vec![0u32; specula::raster::TILE_PIXELS];
+    for (id, kernel) in [("scalar", Kernel::Scalar), ("simd", Kernel::Simd)] {
+        g.bench_function(BenchmarkId::new(id, "4_lights"), |b| {
+            b.iter(|| {
+                let mut shaded = 0;
+                for (t, buf) in tiles.iter().enumerate() {
+                    shaded += prepared.shade(t, buf, kernel, &mut rgb);
+                }
+                shaded
+            });
+        });
+    }
+    g.finish();
+}
+
+/// Whole frames, from the loaded scene to the finished framebuffer, by resolution, triangle
+/// count and thread count.
+fn frame(c: &mut Criterion) {
+    let mut g = c.benchmark_group("frame");
+    g.sample_size(10)
+        .measurement_time(Duration::from_secs(4))
+        .warm_up_time(Duration::from_secs(1));
+    let pools = [(1, pool(1)), (2, pool(2))];
+    for name in SCENES {
+        for (w, h) in [(1280, 720), (1920, 1080), (3840, 2160)] {
+            let mut scene = load(name);
+            scene.set_size(Some(w), Some(h)).expect("size");
+            for (threads, pool) in &pools {
+                let id = BenchmarkId::new(format!("{name}/{w}x{h}"), format!("{threads}_threads"));
+                g.bench_function(id, |b| {
+                    b.iter(|| {
+                        pool.install(|| {
+                            render(&scene, &RenderOptions::default())
+                                .stats
+                                .pixels_shaded
+                        })
+                    });
+                });
+            }
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, vertex_clip, setup_bin, raster, shade_frame, frame);
+criterion_main!(benches);
