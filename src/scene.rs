@@ -394,8 +394,32 @@ struct Num(f32);
 
 impl<'de> Deserialize<'de> for Num {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let v = f64::deserialize(d)?;
-        finite_f32(v).map(Num).map_err(de::Error::custom)
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = Num;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a number")
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<Num, E> {
+                finite_f32(v).map(Num).map_err(E::custom)
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Num, E> {
+                self.visit_f64(v as f64)
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Num, E> {
+                self.visit_f64(v as f64)
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// A number as a person writes it: plain for ordinary magnitudes, in exponent form otherwise.
+fn show(v: f64) -> String {
+    if v != 0.0 && !(1e-4..1e9).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
     }
 }
 
@@ -403,6 +427,11 @@ fn finite_f32(v: f64) -> Result<f32, String> {
     let f = v as f32;
     if f.is_finite() {
         Ok(f)
+    } else if v.is_finite() {
+        Err(format!(
+            "{} is too large: expected a finite number of single precision (below 3.4e38)",
+            show(v)
+        ))
     } else {
         Err(format!("expected a finite number, found {v}"))
     }
@@ -448,7 +477,20 @@ struct Side(u32);
 
 impl<'de> Deserialize<'de> for Side {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let v = i64::deserialize(d)?;
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = i64;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                write!(f, "an integer number of pixels in 1..={MAX_IMAGE_SIZE}")
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<i64, E> {
+                Ok(v)
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<i64, E> {
+                Ok(i64::try_from(v).unwrap_or(i64::MAX))
+            }
+        }
+        let v = d.deserialize_any(V)?;
         u32::try_from(v)
             .ok()
             .filter(|v| (1..=MAX_IMAGE_SIZE).contains(v))
@@ -507,9 +549,27 @@ impl<'de> Deserialize<'de> for MeshSpec {
             fn visit_str<E: de::Error>(self, s: &str) -> Result<MeshSpec, E> {
                 Ok(MeshSpec::File(s.to_string()))
             }
-            fn visit_map<M: MapAccess<'de>>(self, map: M) -> Result<MeshSpec, M::Error> {
-                Generator::deserialize(de::value::MapAccessDeserializer::new(map))
-                    .map(MeshSpec::Generated)
+            fn visit_map<M: MapAccess<'de>>(self, mut map: M) -> Result<MeshSpec, M::Error> {
+                const GENERATORS: &[&str] = &["sphere", "torus", "plane", "cube", "cylinder"];
+                let Some(key) = map.next_key::<String>()? else {
+                    return Err(de::Error::custom(
+                        "an empty mesh table: expected one generator, such as { sphere = { radius = 1.0 } }",
+                    ));
+                };
+                let generator = match key.as_str() {
+                    "sphere" => Generator::Sphere(map.next_value()?),
+                    "torus" => Generator::Torus(map.next_value()?),
+                    "plane" => Generator::Plane(map.next_value()?),
+                    "cube" => Generator::Cube(map.next_value()?),
+                    "cylinder" => Generator::Cylinder(map.next_value()?),
+                    other => return Err(de::Error::unknown_variant(other, GENERATORS)),
+                };
+                if let Some(extra) = map.next_key::<String>()? {
+                    return Err(de::Error::custom(format!(
+                        "a mesh table holds exactly one generator, but `{key}` is followed by `{extra}`"
+                    )));
+                }
+                Ok(MeshSpec::Generated(generator))
             }
         }
         d.deserialize_any(V)
@@ -520,7 +580,7 @@ impl<'de> Deserialize<'de> for MeshSpec {
 // The file's shape, as serde sees it.
 
 #[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a scene table")]
 struct RawScene {
     #[serde(default)]
     image: RawImage,
@@ -539,7 +599,7 @@ struct RawScene {
 }
 
 #[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "an [[overlays]] table")]
 struct RawOverlay {
     pixel: Option<Spanned<[i64; 2]>>,
     point: Option<V3>,
@@ -551,7 +611,7 @@ struct RawOverlay {
 }
 
 #[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "an [image] table")]
 struct RawImage {
     width: Option<Side>,
     height: Option<Side>,
@@ -560,7 +620,7 @@ struct RawImage {
 }
 
 #[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a [camera] table")]
 struct RawCamera {
     eye: Option<Spanned<V3>>,
     target: Option<Spanned<V3>>,
@@ -571,7 +631,7 @@ struct RawCamera {
 }
 
 #[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a [lighting] table")]
 struct RawLighting {
     specular: Option<SpecularModel>,
     shading: Option<ShadingMode>,
@@ -583,7 +643,7 @@ struct RawLighting {
 }
 
 #[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a [[lights]] table")]
 struct RawLight {
     position: Option<V3>,
     direction: Option<Spanned<V3>>,
@@ -597,7 +657,10 @@ struct RawLight {
 }
 
 #[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a material table of emission, ambient, diffuse, specular and shininess"
+)]
 struct RawMaterial {
     emission: Option<Color>,
     ambient: Option<Color>,
@@ -607,7 +670,7 @@ struct RawMaterial {
 }
 
 #[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "an [[objects]] table")]
 struct RawObject {
     mesh: Spanned<MeshSpec>,
     material: Option<Spanned<String>>,
@@ -815,6 +878,7 @@ fn build_light(src: &Source, i: usize, spanned: Spanned<RawLight>) -> Result<Lig
             });
         }
     } else if cutoff != 180.0 {
+        let at = raw.spot_cutoff.as_ref().map_or(at, Spanned::span);
         return Err(src.invalid(
             &at,
             &key("spot_cutoff"),
@@ -1183,6 +1247,20 @@ mod tests {
             "[[objects]]\nmesh = { sphere = { radius = 1.0, slices = 8, stacks = 4 } }\nscale = [1, 0, 1]\n",
         );
         assert!(e.contains("objects[0].scale"), "{e}");
+        let e = error("[[objects]]\nmesh = { sphere = { }, torus = { bogus = 1 } }\n");
+        assert!(
+            e.contains("exactly one generator") && e.contains("torus"),
+            "{e}"
+        );
+        let e = error("[image]\nwidth = 640.0\n");
+        assert!(
+            e.contains("integer number of pixels") && !e.contains("i64"),
+            "{e}"
+        );
+        let e = error("[materials]\nred = 3\n");
+        assert!(e.contains("material table") && !e.contains("Raw"), "{e}");
+        let e = error("[camera]\nnear = 1e300\n");
+        assert!(e.contains("1e300") && e.len() < 200, "{e}");
         let e = error("[[objects]]\nmesh = { teapot = { } }\n");
         assert!(e.contains("objects[0].mesh") && e.contains("teapot"), "{e}");
         let e = error("[lighting]\nshading = \"smooth\"\n");

@@ -144,7 +144,10 @@ pub struct Sphere {
 }
 
 #[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a sphere table such as { radius = 1.0, slices = 32, stacks = 16 }"
+)]
 struct RawSphere {
     #[serde(default = "one", deserialize_with = "radius")]
     radius: f64,
@@ -261,7 +264,10 @@ pub struct Torus {
 }
 
 #[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a torus table such as { major_radius = 1.0, minor_radius = 0.25 }"
+)]
 struct RawTorus {
     #[serde(default = "one", deserialize_with = "major_radius")]
     major_radius: f64,
@@ -404,7 +410,10 @@ pub struct Plane {
 }
 
 #[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a plane table such as { size = 2.0, subdivisions = 1 }"
+)]
 struct RawPlane {
     #[serde(default = "two_by_two", deserialize_with = "plane_size")]
     size: [f64; 2],
@@ -495,7 +504,7 @@ pub struct Cube {
 }
 
 #[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a cube table such as { size = 1.0 }")]
 struct RawCube {
     #[serde(default = "one", deserialize_with = "size")]
     size: f64,
@@ -592,7 +601,10 @@ pub struct Cylinder {
 }
 
 #[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a cylinder table such as { radius = 0.5, height = 1.0 }"
+)]
 struct RawCylinder {
     #[serde(default = "half", deserialize_with = "radius")]
     radius: f64,
