@@ -22,7 +22,7 @@ use glam::Vec3;
 use crate::bin::TILE_SIZE;
 use crate::fixed::{FIXED_HALF, FIXED_ONE};
 use crate::setup::{LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, ShadeTri, VertexSource};
-use crate::simd::{F32x8, LANES, Mask8, Vec3x8, lanes_not_equal};
+use crate::simd::{F32x8, LANES, Mask8, Vec3x8, depth_test8, lanes_not_equal};
 
 /// Pixels of a full tile.
 pub const TILE_PIXELS: usize = TILE_SIZE * TILE_SIZE;
@@ -129,6 +129,8 @@ struct Edge {
     step_y: i64,
     /// Biased value at the center of pixel (0, 0) of the image.
     origin: i64,
+    /// `1 / |step_x|` (0 for a horizontal edge), for estimating span ends without dividing.
+    inv_step_x: f64,
 }
 
 impl Edge {
@@ -141,10 +143,16 @@ impl Edge {
         // top-left edge; bias so that inside iff value >= 0.
         let e = dx * (half - yi) - dy * (half - xi);
         let bias = if tri.top_left & (1 << i) != 0 { 0 } else { -1 };
+        let step_x = -dy * i64::from(FIXED_ONE);
         Self {
-            step_x: -dy * i64::from(FIXED_ONE),
+            step_x,
             step_y: dx * i64::from(FIXED_ONE),
             origin: e + bias,
+            inv_step_x: if step_x == 0 {
+                0.0
+            } else {
+                1.0 / (step_x.abs() as f64)
+            },
         }
     }
 
@@ -154,16 +162,34 @@ impl Edge {
     }
 
     /// Narrows `[lo, hi]` to the pixels of row `y` where this edge is non-negative.
+    ///
+    /// The end is estimated in f64 (within one pixel: `|e0| < 2^52`) and then corrected with
+    /// the exact integer edge function, which is cheaper than an i64 division per row.
     #[inline]
     fn clip_span(&self, y: i64, lo: &mut i64, hi: &mut i64) {
         let e0 = self.origin + self.step_y * y;
         let sx = self.step_x;
+        let inside = |x: i64| e0 + sx * x >= 0;
         if sx > 0 {
             // e0 + sx x >= 0  <=>  x >= ceil(-e0 / sx)
-            *lo = (*lo).max(-e0.div_euclid(sx));
+            let mut x = (-(e0 as f64) * self.inv_step_x).ceil() as i64;
+            while !inside(x) {
+                x += 1;
+            }
+            while inside(x - 1) {
+                x -= 1;
+            }
+            *lo = (*lo).max(x);
         } else if sx < 0 {
             // x <= floor(e0 / -sx)
-            *hi = (*hi).min(e0.div_euclid(-sx));
+            let mut x = ((e0 as f64) * self.inv_step_x).floor() as i64;
+            while !inside(x) {
+                x -= 1;
+            }
+            while inside(x + 1) {
+                x += 1;
+            }
+            *hi = (*hi).min(x);
         } else if e0 < 0 {
             *hi = *lo - 1;
         }
@@ -208,13 +234,27 @@ pub fn raster_triangle<const COUNT: bool>(
                     *v = v.saturating_add(1);
                 }
             }
-            let depth = &mut buf.depth[span.clone()];
-            let ids = &mut buf.id[span];
-            for (k, (d, t)) in depth.iter_mut().zip(ids.iter_mut()).enumerate() {
-                let z = z_row + zx * ((lo + k) as f32 + 0.5 - ox);
-                let closer = z < *d;
-                *d = if closer { z } else { *d };
-                *t = if closer { id } else { *t };
+            // 8 pixels per step, then one by one; both compute z = z_row + zx * (x + 0.5 - ox)
+            // with the same roundings.
+            let mut x = lo;
+            let (start, end) = (span.start(), span.end() + 1);
+            let mut i = *start;
+            let iota = F32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+            while i + LANES <= end {
+                let xs = (F32x8::splat(x as f32) + iota + F32x8::splat(0.5)) - F32x8::splat(ox);
+                let z = F32x8::splat(z_row) + F32x8::splat(zx) * xs;
+                depth_test8(&mut buf.depth, &mut buf.id, i, z, id);
+                i += LANES;
+                x += LANES;
+            }
+            while i < end {
+                let z = z_row + zx * ((x as f32 + 0.5) - ox);
+                if z < buf.depth[i] {
+                    buf.depth[i] = z;
+                    buf.id[i] = id;
+                }
+                i += 1;
+                x += 1;
             }
         } else {
             let mut e = [
@@ -225,7 +265,7 @@ pub fn raster_triangle<const COUNT: bool>(
             for x in x_start..=x_end {
                 if (e[0] | e[1] | e[2]) >= 0 {
                     let i = row + x as usize - tile.x0;
-                    let z = z_row + zx * (x as f32 + 0.5 - ox);
+                    let z = z_row + zx * ((x as f32 + 0.5) - ox);
                     if COUNT && let Some(c) = &mut buf.coverage {
                         c[i] = c[i].saturating_add(1);
                     }

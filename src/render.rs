@@ -24,8 +24,8 @@ use crate::framebuffer::{TiledImage, pack, quantize_rgb, unpack};
 use crate::lighting::Facing;
 use crate::mesh::Mesh;
 use crate::raster::{
-    PlaneCache, SurfaceSource, TILE_PIXELS, TileBuffers, TileRectPx, raster_tile, resolve_segment,
-    triangle,
+    PlaneCache, Segment, SurfaceSource, TILE_PIXELS, TileBuffers, TileRectPx, raster_tile,
+    resolve_segment, triangle,
 };
 use crate::scene::{Scene, ShadingMode};
 use crate::setup::{
@@ -318,24 +318,35 @@ impl Prepared {
         let mut cache = PlaneCache::new();
         let mut shaded = 0u64;
         rgb.fill(self.background);
+        // A tile row at a time: resolve its segments, shade them together, write them.
+        let mut segs: Vec<Segment> = Vec::with_capacity(TILE_SIZE / LANES);
+        let mut at: Vec<usize> = Vec::with_capacity(TILE_SIZE / LANES);
+        let mut colors = vec![[0u32; LANES]; TILE_SIZE / LANES];
         for y in 0..rect.h {
+            segs.clear();
+            at.clear();
             for x in (0..rect.w).step_by(LANES) {
-                let Some(seg) = resolve_segment(&rect, buffers, &src, &mut cache, x, y) else {
-                    continue;
-                };
-                let colors = match self.mode {
-                    ShadingMode::Phong => self.shade.shade_segment(kernel, &seg),
-                    ShadingMode::Gouraud | ShadingMode::Flat => {
-                        self.shade.color_segment(kernel, &seg)
+                if let Some(seg) = resolve_segment(&rect, buffers, &src, &mut cache, x, y) {
+                    segs.push(seg);
+                    at.push(x);
+                }
+            }
+            match self.mode {
+                ShadingMode::Phong => self.shade.shade_segments(kernel, &segs, &mut colors),
+                ShadingMode::Gouraud | ShadingMode::Flat => {
+                    for (seg, c) in segs.iter().zip(colors.iter_mut()) {
+                        *c = self.shade.color_segment(kernel, seg);
                     }
-                };
+                }
+            }
+            for ((seg, &x), c) in segs.iter().zip(&at).zip(&colors) {
                 let row = &mut rgb[y * TILE_SIZE + x..y * TILE_SIZE + x + LANES];
                 if seg.mask == 0xff {
-                    row.copy_from_slice(&colors);
+                    row.copy_from_slice(c);
                 } else {
-                    for (lane, (px, c)) in row.iter_mut().zip(colors).enumerate() {
+                    for (lane, (px, c)) in row.iter_mut().zip(c).enumerate() {
                         if seg.mask & (1 << lane) != 0 {
-                            *px = c;
+                            *px = *c;
                         }
                     }
                 }

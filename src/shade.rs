@@ -163,6 +163,7 @@ impl Lighting8 {
         p: &[Vec3x8; N],
         n: &[Vec3x8; N],
         m: [&Material8; N],
+        products: Option<&[(Vec3, Vec3)]>,
     ) -> [Vec3x8; N] {
         let mut nrm = [Vec3x8::ZERO; N];
         let mut v = [Vec3x8::ZERO; N];
@@ -183,7 +184,8 @@ impl Lighting8 {
         // Lights in groups: first every light's geometry (l, n.l, the specular base, the
         // gain), then all the powers, then the sums. Each phase is made of short independent
         // chains, which the processor overlaps far better than one long chain per light.
-        for group in self.lights.chunks(LIGHT_GROUP) {
+        for (group_index, group) in self.lights.chunks(LIGHT_GROUP).enumerate() {
+            let g0 = group_index * LIGHT_GROUP;
             for k in 0..N {
                 let mut n_dot_l = [F32x8::ZERO; LIGHT_GROUP];
                 let mut base = [F32x8::ZERO; LIGHT_GROUP];
@@ -212,10 +214,9 @@ impl Lighting8 {
                     base[g] = if self.blinn {
                         // n.h with h = (l + v) / |l + v| and |l + v|^2 = 2 + 2 l.v for unit l
                         // and v; zero where l + v vanishes, like `vectors::halfway`.
+                        // (Where l = -v exactly, n.l + n.v is exactly 0: a zero base.)
                         let len2 = l.dot(v[k]).mul_add(F32x8::splat(2.0), F32x8::splat(2.0));
-                        let inv = len2
-                            .gt(F32x8::splat(1e-12))
-                            .select(len2.rsqrt(), F32x8::ZERO);
+                        let inv = len2.max(F32x8::splat(1e-12)).rsqrt();
                         (n_dot_l[g] + n_dot_v[k]) * inv
                     } else {
                         // r = 2 (n.l) n - l
@@ -223,10 +224,10 @@ impl Lighting8 {
                         r.dot(v[k])
                     };
                 }
-                // pow gives 1 for shininess 0.
+                // pow gives 1 for shininess 0 (and treats a negative base as 0).
                 let mut spec = [F32x8::ZERO; LIGHT_GROUP];
                 for g in 0..group.len() {
-                    spec[g] = base[g].max(F32x8::ZERO).pow(m[k].shininess);
+                    spec[g] = base[g].pow(m[k].shininess);
                 }
                 let mk = m[k];
                 let mut c = color[k];
@@ -236,8 +237,15 @@ impl Lighting8 {
                         .gt(F32x8::ZERO)
                         .select(spec[g] * gain[g], F32x8::ZERO);
                     let d = n_dot_l[g].max(F32x8::ZERO) * gain[g];
-                    c = mk.diffuse.hadamard(light.diffuse).mul_add(d, c);
-                    c = mk.specular.hadamard(light.specular).mul_add(s, c);
+                    let (kd_ld, ks_ls) = match products {
+                        Some(pr) => (Vec3x8::splat(pr[g0 + g].0), Vec3x8::splat(pr[g0 + g].1)),
+                        None => (
+                            mk.diffuse.hadamard(light.diffuse),
+                            mk.specular.hadamard(light.specular),
+                        ),
+                    };
+                    c = kd_ld.mul_add(d, c);
+                    c = ks_ls.mul_add(s, c);
                     if self.attenuate_ambient {
                         c = mk.ambient.hadamard(light.ambient).mul_add(gain[g], c);
                     }
@@ -272,6 +280,9 @@ pub struct ShadeContext {
     sides: Vec<SideMaterial>,
     /// The same, splatted for the SIMD kernel.
     sides8: Vec<Material8>,
+    /// Per side and light (`side * lights + light`): `kd * Ld` and `ks * Ls`, the products
+    /// the kernel would otherwise form per segment.
+    products: Vec<(Vec3, Vec3)>,
     lighting8: Lighting8,
 }
 
@@ -291,7 +302,18 @@ impl ShadeContext {
                 })
             })
             .collect();
+        let products = sides
+            .iter()
+            .flat_map(|side| {
+                let m = side.material;
+                lighting
+                    .lights
+                    .iter()
+                    .map(move |l| (m.diffuse * l.diffuse, m.specular * l.specular))
+            })
+            .collect();
         Self {
+            products,
             lighting8: Lighting8::new(&lighting),
             sides8: sides.iter().map(Material8::splat).collect(),
             sides,
@@ -345,6 +367,18 @@ impl ShadeContext {
         }
     }
 
+    /// The precomputed light products of a segment whose lanes share one side; `None` for
+    /// mixed sides (the kernel forms them per lane).
+    #[inline(always)]
+    fn products(&self, sides: &[u32; LANES]) -> Option<&[(Vec3, Vec3)]> {
+        let lights = self.lighting.lights.len();
+        let s = sides[0] as usize;
+        sides
+            .iter()
+            .all(|&x| x == sides[0])
+            .then(|| &self.products[s * lights..(s + 1) * lights])
+    }
+
     /// Lights points `p` with interpolated normals `n` (normalized here; a zero normal stays
     /// zero) seen from the sides `side`, returning clamped linear colors.
     #[must_use]
@@ -367,9 +401,13 @@ impl ShadeContext {
                     let nn = Vec3x8::from_vecs(std::array::from_fn(|i| n[at(i)]));
                     let ss: [u32; LANES] = std::array::from_fn(|i| side[at(i)]);
                     let mut scratch = None;
-                    let [c] =
-                        self.lighting8
-                            .shade(&[pp], &[nn], [self.material8(&ss, &mut scratch)]);
+                    let products = self.products(&ss);
+                    let [c] = self.lighting8.shade(
+                        &[pp],
+                        &[nn],
+                        [self.material8(&ss, &mut scratch)],
+                        products,
+                    );
                     for i in 0..LANES.min(len - start) {
                         out.push(c.lane(i));
                     }
@@ -402,10 +440,12 @@ impl ShadeContext {
             }),
             Kernel::Simd => {
                 let mut scratch = None;
+                let products = self.products(&seg.sides);
                 let [c] = self.lighting8.shade(
                     &[seg.a],
                     &[seg.b],
                     [self.material8(&seg.sides, &mut scratch)],
+                    products,
                 );
                 self.quantize8(c)
             }

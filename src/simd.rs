@@ -153,12 +153,12 @@ impl F32x8 {
         Mask8(self.0.simd_eq(o.0))
     }
 
-    /// `log2(x)` for finite `x > 0` (see the module doc for its error). Lanes `<= 0` give a
-    /// large negative number, not NaN.
+    /// `log2(x)` for finite `x > 0` (see the module doc for its error). Lanes below 1e-30
+    /// (zero and negative ones included) give `log2(1e-30) = -99.66`, never NaN.
     #[inline(always)]
     #[must_use]
     pub fn log2(self) -> Self {
-        let bits: i32x8 = wide::bytemuck::cast(self.0);
+        let bits: i32x8 = wide::bytemuck::cast(self.0.fast_max(f32x8::splat(1e-30)));
         // Split x = m 2^e with m in [sqrt(1/2), sqrt(2)).
         let offset = i32x8::splat(0x3f35_04f3); // bits of sqrt(1/2)
         let shifted = bits - offset;
@@ -186,12 +186,11 @@ impl F32x8 {
         let p45 = x.mul_add(c(5), c(4));
         let p67 = x.mul_add(c(7), c(6));
         let series = x4.mul_add(x2.mul_add(p67, p45), x2.mul_add(p23, p01));
-        // Non-positive inputs: a very negative log, so that pow gives 0.
-        let positive = self.0.simd_gt(f32x8::ZERO);
-        Self(positive.select(x.mul_add(series, e), f32x8::splat(-1000.0)))
+        Self(x.mul_add(series, e))
     }
 
-    /// `2^x`, flushed to 0 below `2^-126` and saturated at `2^127`.
+    /// `2^x` for `x` in `[-126, 127]` (clamped to that range: below it the result is
+    /// `2^-126`, about 1.2e-38).
     #[inline(always)]
     #[must_use]
     pub fn exp2(self) -> Self {
@@ -224,13 +223,15 @@ impl F32x8 {
         )
     }
 
-    /// `base^exp` for `base >= 0`, with `0^e = 0` for `e > 0` and `b^0 = 1` for every `b`
-    /// (the convention of shininess 0). See the module doc for the error bound.
+    /// `base^exp` for `base >= 0` and `exp >= 0`, with `b^0 = 1` for every `b` (the convention
+    /// of shininess 0). Bases below 1e-30 (0 and negative ones included) are taken as 1e-30,
+    /// so `0^e` is `1e-30^e`: below 1e-30 for `e >= 1`, at most 1e-15 for `e >= 0.5`, which
+    /// is invisible in an 8-bit image. See the module doc for the error bound.
     #[inline(always)]
     #[must_use]
     pub fn pow(self, exp: Self) -> Self {
-        // Non-positive bases have log2 = -1000: exp2 flushes e * -1000 to 0 for e > 0, and
-        // e = 0 gives 2^0 = 1 for every base.
+        // Bases below 1e-30 count as 1e-30: their power is below 1e-30 for e >= 1 (2^-126 at
+        // the least), and e = 0 gives 2^0 = 1 for every base.
         (exp * self.log2()).exp2()
     }
 
@@ -251,6 +252,33 @@ impl F32x8 {
     pub fn to_u8(self) -> [u8; LANES] {
         self.unorm8().to_array().map(|v| v as u8)
     }
+}
+
+/// The depth test of 8 consecutive pixels: where `z < depth`, `depth` becomes `z` and `ids`
+/// becomes `id`. `depth` and `ids` must hold at least 8 values from `start`; otherwise
+/// nothing is written.
+#[inline(always)]
+pub fn depth_test8(depth: &mut [f32], ids: &mut [u32], start: usize, z: F32x8, id: u32) {
+    let (Some(d), Some(t)) = (
+        depth.get_mut(start..start + LANES),
+        ids.get_mut(start..start + LANES),
+    ) else {
+        return;
+    };
+    let (Ok(d), Ok(t)) = (
+        <&mut [f32; LANES]>::try_from(d),
+        <&mut [u32; LANES]>::try_from(t),
+    ) else {
+        return;
+    };
+    let old = f32x8::new(*d);
+    let closer = z.0.simd_lt(old);
+    *d = closer.select(z.0, old).to_array();
+    // Blend the ids through their bit patterns (a blend moves bits unchanged).
+    let old_ids: f32x8 = wide::bytemuck::cast(wide::u32x8::new(*t));
+    let new_ids: f32x8 = wide::bytemuck::cast(wide::u32x8::splat(id));
+    let merged: wide::u32x8 = wide::bytemuck::cast(closer.select(new_ids, old_ids));
+    *t = merged.to_array();
 }
 
 /// Bit `i` set where `ids[i] != none`: which lanes of a segment are covered.
@@ -470,23 +498,22 @@ impl Vec3x8 {
         self.dot(self)
     }
 
-    /// Unit vectors; lanes whose length is zero (or below 1e-30) become zero, never NaN.
+    /// Unit vectors; zero lanes stay zero (lanes shorter than 1e-15 are scaled by 1e15 rather
+    /// than normalized), never NaN.
     #[inline(always)]
     #[must_use]
     pub fn normalize_or_zero(self) -> Self {
-        let len2 = self.length_squared();
-        let ok = len2.gt(F32x8::splat(1e-30));
-        let inv = ok.select(len2.rsqrt(), F32x8::ZERO);
+        // A zero vector times a large finite 1/|v| stays zero.
+        let inv = self.length_squared().max(F32x8::splat(1e-30)).rsqrt();
         self * inv
     }
 
-    /// Unit vectors and lengths (both zero for zero-length lanes).
+    /// Unit vectors and lengths (zero lanes give a zero vector and a length of 1e-15).
     #[inline(always)]
     #[must_use]
     pub fn normalize_and_length(self) -> (Self, F32x8) {
-        let len2 = self.length_squared();
-        let ok = len2.gt(F32x8::splat(1e-30));
-        let inv = ok.select(len2.rsqrt(), F32x8::ZERO);
+        let len2 = self.length_squared().max(F32x8::splat(1e-30));
+        let inv = len2.rsqrt();
         (self * inv, len2 * inv)
     }
 
@@ -598,8 +625,9 @@ mod tests {
             let got = b.pow(F32x8::splat(s)).to_array();
             for (i, g) in got.iter().enumerate() {
                 let want = (i as f32 / 7.0).powf(s);
+                // Relative 2e-5; a zero base gives at most 1e-15 (the documented 1e-30^e).
                 assert!(
-                    (g - want).abs() <= 2e-5 * want.max(1e-30) + 1e-30,
+                    (g - want).abs() <= 2e-5 * want.max(1e-30) + 1e-15,
                     "{i}/7 ^ {s}: {g} vs {want}"
                 );
             }
@@ -637,7 +665,7 @@ mod tests {
         let n = v.normalize_or_zero();
         assert_eq!(n.lane(0), Vec3::ZERO);
         assert!((n.lane(1) - Vec3::new(0.6, 0.8, 0.0)).length() < 1e-6);
-        assert_eq!(n.lane(2), Vec3::ZERO);
+        assert!(n.lane(2).length() < 1e-4, "tiny lanes stay tiny");
         assert!((n.lane(4) - Vec3::Y).length() < 1e-6);
         let (_, len) = v.normalize_and_length();
         assert!((len.to_array()[1] - 5.0).abs() < 1e-5);
@@ -657,6 +685,12 @@ mod tests {
         let q = lanes(|i| [0.0, 0.5, 1.0, 2.0, -1.0, 127.4 / 255.0, 0.999, 0.002][i]).to_u8();
         assert_eq!(q, [0, 128, 255, 255, 0, 127, 255, 1]);
         assert_eq!(lanes_not_equal(&[7, 9, 9, 7, 7, 7, 7, 1], 7), 0b1000_0110);
+        let mut depth = [0.5f32; 10];
+        let mut ids = [3u32; 10];
+        depth_test8(&mut depth, &mut ids, 1, lanes(|i| i as f32 * 0.1), 9);
+        assert_eq!(ids, [3, 9, 9, 9, 9, 9, 3, 3, 3, 3]);
+        assert_eq!(depth[1..6], [0.0, 0.1, 0.2, 0.3, 0.4]);
+        assert_eq!(depth[6..9], [0.5, 0.5, 0.5]);
         let px = pack_rgba8(F32x8::ONE, F32x8::splat(0.5), F32x8::ZERO);
         assert_eq!(px, [0xff00_80ff; 8]);
         assert_eq!(F32x8::load(&[1.0; 7], 0), None);
