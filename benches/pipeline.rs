@@ -14,7 +14,7 @@ use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use specula::raster::TileBuffers;
-use specula::render::{RenderOptions, StageTimes, prepare, render, setup_stage, vertex_stage};
+use specula::render::{RenderOptions, Renderer, StageTimes, prepare, setup_stage, vertex_stage};
 use specula::scene::Scene;
 use specula::shade::Kernel;
 

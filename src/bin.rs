@@ -97,13 +97,24 @@ pub struct TileRect {
 pub struct Bins {
     offsets: Vec<u32>,
     items: Vec<u32>,
+    /// Scratch of the counting sort, kept for the next frame.
+    fill: Vec<u32>,
 }
 
 impl Bins {
     /// Bins triangles `0..rects.len()` (chunk-local indices) by their tile rectangles.
     #[must_use]
     pub fn build(grid: &TileGrid, rects: &[TileRect]) -> Self {
-        let mut counts = vec![0u32; grid.len() + 1];
+        let mut b = Self::default();
+        b.rebuild(grid, rects);
+        b
+    }
+
+    /// [`Bins::build`] in place, reusing the allocations.
+    pub fn rebuild(&mut self, grid: &TileGrid, rects: &[TileRect]) {
+        let counts = &mut self.offsets;
+        counts.clear();
+        counts.resize(grid.len() + 1, 0);
         for r in rects {
             for ty in r.y0..=r.y1 {
                 let row = usize::from(ty) * grid.tiles_x;
@@ -115,8 +126,12 @@ impl Bins {
         for t in 1..counts.len() {
             counts[t] += counts[t - 1];
         }
-        let mut fill = counts.clone();
-        let mut items = vec![0u32; counts[grid.len()] as usize];
+        let fill = &mut self.fill;
+        fill.clear();
+        fill.extend_from_slice(counts);
+        let items = &mut self.items;
+        items.clear();
+        items.resize(counts[grid.len()] as usize, 0);
         for (i, r) in rects.iter().enumerate() {
             for ty in r.y0..=r.y1 {
                 let row = usize::from(ty) * grid.tiles_x;
@@ -126,10 +141,6 @@ impl Bins {
                     *slot += 1;
                 }
             }
-        }
-        Self {
-            offsets: counts,
-            items,
         }
     }
 

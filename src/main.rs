@@ -16,7 +16,7 @@ use specula::draw::VectorKind;
 use specula::explain::explain;
 use specula::framebuffer::Framebuffer;
 use specula::overlay::draw_overlays;
-use specula::render::{Frame, RenderOptions, StageTimes, prepare, render};
+use specula::render::{Frame, RenderOptions, Renderer, StageTimes, prepare};
 use specula::scene::Scene;
 use specula::shade::Kernel;
 
@@ -273,10 +273,12 @@ fn run_render(args: &RenderArgs) -> Result<(), Failure> {
             progress: Some(&tiles_done),
         };
         let result = pool.install(|| {
-            let mut frame = render(&scene, &options);
+            let mut renderer = Renderer::new();
+            let mut frame = renderer.render(&scene, &options);
             let mut times: Vec<StageTimes> = Vec::new();
             for _ in 0..timed_frames {
-                frame = render(&scene, &options);
+                renderer.recycle(frame);
+                frame = renderer.render(&scene, &options);
                 times.push(frame.stats.times);
             }
             (frame, times)

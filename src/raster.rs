@@ -21,7 +21,7 @@ use glam::Vec3;
 
 use crate::bin::TILE_SIZE;
 use crate::fixed::{FIXED_HALF, FIXED_ONE};
-use crate::setup::{LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, ShadeTri, VertexSource};
+use crate::setup::{LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, ShadeTri, VertexSource, map3};
 use crate::simd::{F32x8, LANES, Mask8, Vec3x8, depth_test8, lanes_not_equal};
 
 /// Pixels of a full tile.
@@ -298,7 +298,7 @@ impl SurfaceSource<'_> {
     /// The attribute planes of a triangle.
     #[must_use]
     pub fn shade_tri(&self, chunk: &SetupChunk, tri: &RasterTri) -> ShadeTri {
-        ShadeTri::new(tri, tri.verts.map(|r| self.vertices.attributes(chunk, r)))
+        ShadeTri::new(tri, map3(tri.verts, |r| self.vertices.attributes(chunk, r)))
     }
 
     /// The surface data of triangle `id` at pixel center `(x, y)` (absolute, +0.5): the two

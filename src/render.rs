@@ -29,11 +29,12 @@ use crate::raster::{
 };
 use crate::scene::{Scene, ShadingMode};
 use crate::setup::{
-    CHUNK_TRIANGLES, InputTriangle, SetupChunk, SetupContext, SetupStats, VertexSource, setup_chunk,
+    CHUNK_TRIANGLES, InputTriangle, SetupChunk, SetupContext, SetupStats, VertexSource, map3,
+    setup_chunk_into,
 };
 use crate::shade::{Kernel, ShadeContext};
 use crate::simd::LANES;
-use crate::vertex::{Vertices, transform};
+use crate::vertex::{Vertices, transform_into};
 
 /// How to render.
 #[derive(Clone, Debug, Default)]
@@ -359,11 +360,22 @@ impl Prepared {
 
 /// Runs the vertex stage and setup (everything before tiles), recording times.
 pub fn prepare(scene: &Scene, kernel: Kernel, times: &mut StageTimes) -> Prepared {
+    prepare_into(scene, kernel, times, Vertices::default(), Vec::new())
+}
+
+/// [`prepare`] reusing buffers from an earlier frame.
+fn prepare_into(
+    scene: &Scene,
+    kernel: Kernel,
+    times: &mut StageTimes,
+    vertices: Vertices,
+    mut chunks: Vec<SetupChunk>,
+) -> Prepared {
     let t = Instant::now();
-    let stage = vertex_stage(scene, kernel);
+    let stage = vertex_stage_into(scene, kernel, vertices);
     times.vertex = t.elapsed();
     let t = Instant::now();
-    let chunks = setup_stage(scene, &stage);
+    setup_stage_into(scene, &stage, &mut chunks);
     times.setup = t.elapsed();
     Prepared {
         viewport: stage.viewport,
@@ -412,6 +424,12 @@ pub struct VertexStage {
 /// Transforms and projects every vertex, and lights vertices (Gouraud) or faces (flat).
 #[must_use]
 pub fn vertex_stage(scene: &Scene, kernel: Kernel) -> VertexStage {
+    vertex_stage_into(scene, kernel, Vertices::default())
+}
+
+/// [`vertex_stage`] reusing the buffers of `vertices` (from an earlier frame).
+#[must_use]
+pub fn vertex_stage_into(scene: &Scene, kernel: Kernel, mut vertices: Vertices) -> VertexStage {
     let viewport = Viewport {
         width: scene.image.width,
         height: scene.image.height,
@@ -425,7 +443,7 @@ pub fn vertex_stage(scene: &Scene, kernel: Kernel) -> VertexStage {
         scene.image.srgb,
     );
 
-    let vertices = transform(scene, view_projection, &viewport, &guard);
+    transform_into(scene, view_projection, &viewport, &guard, &mut vertices);
     let tri_starts = triangle_starts(scene);
     let two_sided = scene.model.two_sided;
     // Gouraud: light every vertex (front, and back when two-sided). Flat: light every face at
@@ -489,6 +507,13 @@ pub fn vertex_stage(scene: &Scene, kernel: Kernel) -> VertexStage {
 /// Clips, sets up and bins every triangle, in fixed-size chunks run in parallel.
 #[must_use]
 pub fn setup_stage(scene: &Scene, stage: &VertexStage) -> Vec<SetupChunk> {
+    let mut chunks = Vec::new();
+    setup_stage_into(scene, stage, &mut chunks);
+    chunks
+}
+
+/// [`setup_stage`] into `chunks`, reusing their buffers (from an earlier frame).
+pub fn setup_stage_into(scene: &Scene, stage: &VertexStage, chunks: &mut Vec<SetupChunk>) {
     let ctx = SetupContext {
         viewport: stage.viewport,
         guard: stage.guard,
@@ -500,25 +525,24 @@ pub fn setup_stage(scene: &Scene, stage: &VertexStage) -> Vec<SetupChunk> {
     let total = tri_starts[scene.objects.len()];
     let chunk_count = total.div_ceil(CHUNK_TRIANGLES);
     let src = vertex_source(vertices, &stage.vertex_colors);
-    (0..chunk_count)
-        .into_par_iter()
-        .map(|c| {
-            let range = c * CHUNK_TRIANGLES..((c + 1) * CHUNK_TRIANGLES).min(total);
-            let mut object = tri_starts.partition_point(|&s| s <= range.start) - 1;
-            setup_chunk(&ctx, &src, range, |t| {
-                while t >= tri_starts[object + 1] {
-                    object += 1;
-                }
-                let local = t - tri_starts[object];
-                let base = vertices.object_start[object] as u32;
-                InputTriangle {
-                    verts: scene.objects[object].mesh.triangles[local].map(|i| base + i),
-                    face: t as u32,
-                    object: object as u32,
-                }
-            })
-        })
-        .collect()
+    chunks.resize_with(chunk_count, SetupChunk::default);
+    chunks.par_iter_mut().enumerate().for_each(|(c, chunk)| {
+        let range = c * CHUNK_TRIANGLES..((c + 1) * CHUNK_TRIANGLES).min(total);
+        let mut object = tri_starts.partition_point(|&s| s <= range.start) - 1;
+        let fetch = |t: usize| {
+            while t >= tri_starts[object + 1] {
+                object += 1;
+            }
+            let local = t - tri_starts[object];
+            let base = vertices.object_start[object] as u32;
+            InputTriangle {
+                verts: map3(scene.objects[object].mesh.triangles[local], |i| base + i),
+                face: t as u32,
+                object: object as u32,
+            }
+        };
+        setup_chunk_into(&ctx, &src, range, fetch, chunk);
+    });
 }
 
 /// Front colors, and back colors (the same as the front when lighting is one-sided).
@@ -556,16 +580,67 @@ struct TileStats {
     coverage: Option<Vec<u16>>,
 }
 
-/// Renders one frame of `scene`.
+/// Renders one frame of `scene` (see [`Renderer`] to render many, reusing memory).
 #[must_use]
 pub fn render(scene: &Scene, options: &RenderOptions) -> Frame {
-    let start = Instant::now();
-    let mut times = StageTimes::default();
-    let prepared = prepare(scene, options.kernel, &mut times);
+    Renderer::new().render(scene, options)
+}
 
+/// Renders frames, keeping its buffers (vertices, set-up triangles, bins, the image) from one
+/// frame to the next, so that a steady stream of frames allocates nothing and touches no new
+/// memory (as a GPU driver keeps its buffers).
+#[derive(Default)]
+pub struct Renderer {
+    vertices: Vertices,
+    chunks: Vec<SetupChunk>,
+    image: Option<TiledImage>,
+}
+
+impl Renderer {
+    /// A renderer with no buffers yet.
+    #[must_use]
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Gives a frame's image buffer back for the next frame.
+    pub fn recycle(&mut self, frame: Frame) {
+        self.image = Some(frame.image);
+    }
+
+    /// Renders one frame of `scene`.
+    #[must_use]
+    pub fn render(&mut self, scene: &Scene, options: &RenderOptions) -> Frame {
+        let start = Instant::now();
+        let mut times = StageTimes::default();
+        let prepared = prepare_into(
+            scene,
+            options.kernel,
+            &mut times,
+            std::mem::take(&mut self.vertices),
+            std::mem::take(&mut self.chunks),
+        );
+        let mut frame = render_tiles(&prepared, options, self.image.take(), times, start);
+        self.vertices = prepared.vertices;
+        self.chunks = prepared.chunks;
+        frame.stats.times.total = start.elapsed();
+        frame
+    }
+}
+
+/// The per-tile stages and the frame's statistics.
+fn render_tiles(
+    prepared: &Prepared,
+    options: &RenderOptions,
+    image: Option<TiledImage>,
+    mut times: StageTimes,
+    start: Instant,
+) -> Frame {
     let t = Instant::now();
     let grid = prepared.grid;
-    let mut image = TiledImage::new(grid);
+    let mut image = image
+        .filter(|i| *i.grid() == grid)
+        .unwrap_or_else(|| TiledImage::new(grid));
     let tiles: Vec<TileStats> = image
         .data_mut()
         .par_chunks_exact_mut(TILE_PIXELS)

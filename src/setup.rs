@@ -28,6 +28,15 @@ use crate::fixed::{FIXED_ONE, Fixed};
 use crate::scene::Cull;
 use crate::vertex::{ScreenVertex, Vertices, project};
 
+/// `a.map(f)` for the three vertices of a triangle, written out: the standard library's
+/// array `map` goes through a drain guard that the optimizer does not always see through, and
+/// on the per-triangle paths that cost a fifth of a frame in copies.
+#[inline(always)]
+pub(crate) fn map3<T, U>(a: [T; 3], mut f: impl FnMut(T) -> U) -> [U; 3] {
+    let [x, y, z] = a;
+    [f(x), f(y), f(z)]
+}
+
 /// Input triangles per setup chunk.
 pub const CHUNK_TRIANGLES: usize = 8192;
 /// Bits of a triangle id that index within a chunk: a chunk outputs at most
@@ -130,6 +139,8 @@ pub struct SetupChunk {
     pub bins: Bins,
     /// What happened.
     pub stats: SetupStats,
+    /// Scratch: the tile rectangle of each triangle, kept for the next frame.
+    rects: Vec<TileRect>,
 }
 
 /// A triangle as setup receives it.
@@ -174,18 +185,31 @@ pub fn setup_chunk(
     ctx: &SetupContext,
     src: &VertexSource,
     range: Range<usize>,
-    mut fetch: impl FnMut(usize) -> InputTriangle,
+    fetch: impl FnMut(usize) -> InputTriangle,
 ) -> SetupChunk {
-    let mut out = SetupChunk {
-        raster: Vec::with_capacity(range.len()),
-        ..SetupChunk::default()
-    };
-    let mut rects: Vec<TileRect> = Vec::with_capacity(range.len());
+    let mut out = SetupChunk::default();
+    setup_chunk_into(ctx, src, range, fetch, &mut out);
+    out
+}
+
+/// [`setup_chunk`] into `out`, reusing its buffers from an earlier frame.
+pub fn setup_chunk_into(
+    ctx: &SetupContext,
+    src: &VertexSource,
+    range: Range<usize>,
+    mut fetch: impl FnMut(usize) -> InputTriangle,
+    out: &mut SetupChunk,
+) {
+    out.raster.clear();
+    out.extra.clear();
+    out.stats = SetupStats::default();
+    let mut rects = std::mem::take(&mut out.rects);
+    rects.clear();
     let vx = src.vertices;
     for t in range {
         out.stats.input += 1;
         let tri = fetch(t);
-        let [i0, i1, i2] = tri.verts.map(|i| i as usize);
+        let [i0, i1, i2] = map3(tri.verts, |i| i as usize);
         let codes = [vx.outcode[i0], vx.outcode[i1], vx.outcode[i2]];
         if codes[0] & codes[1] & codes[2] != 0 {
             out.stats.outside += 1;
@@ -194,11 +218,11 @@ pub fn setup_chunk(
         let union = codes[0] | codes[1] | codes[2];
         if union == 0 {
             let s = [vx.screen[i0], vx.screen[i1], vx.screen[i2]];
-            setup_one(ctx, &s, tri.verts, &tri, &mut out, &mut rects);
+            setup_one(ctx, &s, tri.verts, &tri, out, &mut rects);
             continue;
         }
         out.stats.clipped += 1;
-        let cv = tri.verts.map(|i| {
+        let cv = map3(tri.verts, |i| {
             let i = i as usize;
             ClipVertex {
                 clip: vx.clip[i],
@@ -242,13 +266,13 @@ pub fn setup_chunk(
                 &s,
                 [refs[0], refs[k], refs[k + 1]],
                 &tri,
-                &mut out,
+                out,
                 &mut rects,
             );
         }
     }
-    out.bins = Bins::build(&ctx.grid, &rects);
-    out
+    out.bins.rebuild(&ctx.grid, &rects);
+    out.rects = rects;
 }
 
 /// A plane `[f0, df/dx, df/dy]` through values `f` at the three vertices, given the
@@ -287,7 +311,7 @@ fn setup_one(
     out: &mut SetupChunk,
     rects: &mut Vec<TileRect>,
 ) {
-    let (x, y) = (s.map(|q| q.x.raw()), s.map(|q| q.y.raw()));
+    let (x, y) = (map3(*s, |q| q.x.raw()), map3(*s, |q| q.y.raw()));
     let d1 = (i64::from(x[1] - x[0]), i64::from(y[1] - y[0]));
     let d2 = (i64::from(x[2] - x[0]), i64::from(y[2] - y[0]));
     let area2 = d1.0 * d2.1 - d1.1 * d2.0;
@@ -308,9 +332,9 @@ fn setup_one(
     out.stats.drawn += 1;
     // Order the vertices so that area2 > 0 (edge functions positive inside).
     let order = if front { [0, 2, 1] } else { [0, 1, 2] };
-    let v = order.map(|i| s[i]);
-    let (fx, fy) = (v.map(|q| q.x), v.map(|q| q.y));
-    let (xs, ys) = (fx.map(Fixed::raw), fy.map(Fixed::raw));
+    let v = map3(order, |i| s[i]);
+    let (fx, fy) = (map3(v, |q| q.x), map3(v, |q| q.y));
+    let (xs, ys) = (map3(fx, Fixed::raw), map3(fy, Fixed::raw));
 
     // Bounding box of covered pixel centers, clamped to the image.
     let lo = |f: [Fixed; 3]| f[0].min(f[1]).min(f[2]).first_center_at_or_after();
@@ -343,9 +367,9 @@ fn setup_one(
     out.raster.push(RasterTri {
         x: xs,
         y: ys,
-        z: plane(v.map(|q| q.z), g),
+        z: plane(map3(v, |q| q.z), g),
         bbox,
-        verts: order.map(|i| verts[i]),
+        verts: map3(order, |i| verts[i]),
         face: tri.face,
         side: tri.object * 2 + u32::from(!front),
         top_left,
@@ -402,9 +426,9 @@ impl ShadeTri {
     /// Sets up the planes of triangle `tri` whose vertices (in `tri`'s order) carry `v`.
     #[must_use]
     pub fn new(tri: &RasterTri, v: [VertexAttributes; 3]) -> Self {
-        let s = [0, 1, 2].map(|i| pixels(tri.x[i], tri.y[i]));
+        let s = map3([0, 1, 2], |i| pixels(tri.x[i], tri.y[i]));
         let g = barycentric_gradients(s);
-        let iw = v.map(|q| q.inv_w);
+        let iw = map3(v, |q| q.inv_w);
         let mut attr = [[0.0f32; 3]; 6];
         for c in 0..3 {
             attr[c] = plane([v[0].a[c] * iw[0], v[1].a[c] * iw[1], v[2].a[c] * iw[2]], g);

@@ -63,14 +63,16 @@ impl Material8 {
 
     /// Lane `i` takes the material of `sides[i]`.
     fn gather(sides: [&SideMaterial; LANES]) -> Self {
-        let v = |f: fn(&Material) -> Vec3| Vec3x8::from_vecs(sides.map(|s| f(&s.material)));
+        let v = |f: fn(&Material) -> Vec3| {
+            Vec3x8::from_vecs(std::array::from_fn(|i| f(&sides[i].material)))
+        };
         Self {
             emission: v(|m| m.emission),
             ambient: v(|m| m.ambient),
             diffuse: v(|m| m.diffuse),
             specular: v(|m| m.specular),
-            shininess: F32x8::new(sides.map(|s| s.material.shininess)),
-            flip: Mask8::from_bools(sides.map(|s| s.flip)),
+            shininess: F32x8::new(std::array::from_fn(|i| sides[i].material.shininess)),
+            flip: Mask8::from_bools(std::array::from_fn(|i| sides[i].flip)),
         }
     }
 }
@@ -253,10 +255,10 @@ impl Lighting8 {
                 color[k] = c;
             }
         }
-        color.map(|c| Vec3x8 {
-            x: c.x.saturate(),
-            y: c.y.saturate(),
-            z: c.z.saturate(),
+        std::array::from_fn(|k| Vec3x8 {
+            x: color[k].x.saturate(),
+            y: color[k].y.saturate(),
+            z: color[k].z.saturate(),
         })
     }
 }
@@ -363,7 +365,9 @@ impl ShadeContext {
         if sides.iter().all(|&s| s == sides[0]) {
             &self.sides8[sides[0] as usize]
         } else {
-            scratch.insert(Material8::gather(sides.map(|s| &self.sides[s as usize])))
+            scratch.insert(Material8::gather(std::array::from_fn(|i| {
+                &self.sides[sides[i] as usize]
+            })))
         }
     }
 

@@ -250,7 +250,8 @@ impl F32x8 {
     #[inline(always)]
     #[must_use]
     pub fn to_u8(self) -> [u8; LANES] {
-        self.unorm8().to_array().map(|v| v as u8)
+        let v = self.unorm8().to_array();
+        std::array::from_fn(|i| v[i] as u8)
     }
 }
 
@@ -295,7 +296,7 @@ pub fn lanes_not_equal(ids: &[u32; LANES], none: u32) -> u8 {
 #[must_use]
 pub fn pack_rgba8(r: F32x8, g: F32x8, b: F32x8) -> [u32; LANES] {
     let p = r.unorm8() | (g.unorm8() << 8u32) | (b.unorm8() << 16u32) | i32x8::splat(0xff << 24);
-    p.to_array().map(|v| v as u32)
+    wide::bytemuck::cast(p)
 }
 
 impl Add for F32x8 {
@@ -360,7 +361,9 @@ impl Mask8 {
     #[must_use]
     pub fn from_bools(b: [bool; LANES]) -> Self {
         let t = Self::all_true().0.to_array()[0];
-        Self(f32x8::new(b.map(|x| if x { t } else { 0.0 })))
+        Self(f32x8::new(std::array::from_fn(
+            |i| if b[i] { t } else { 0.0 },
+        )))
     }
 
     /// A mask from one bit per lane (lane 0 in bit 0).
@@ -468,9 +471,9 @@ impl Vec3x8 {
     #[must_use]
     pub fn from_vecs(v: [Vec3; LANES]) -> Self {
         Self {
-            x: F32x8::new(v.map(|a| a.x)),
-            y: F32x8::new(v.map(|a| a.y)),
-            z: F32x8::new(v.map(|a| a.z)),
+            x: F32x8::new(std::array::from_fn(|i| v[i].x)),
+            y: F32x8::new(std::array::from_fn(|i| v[i].y)),
+            z: F32x8::new(std::array::from_fn(|i| v[i].z)),
         }
     }
 

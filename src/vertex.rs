@@ -84,6 +84,29 @@ pub fn transform(
     viewport: &Viewport,
     guard: &GuardBand,
 ) -> Vertices {
+    let mut out = Vertices::default();
+    transform_into(scene, view_projection, viewport, guard, &mut out);
+    out
+}
+
+/// Sets `v` to `n` elements, keeping its allocation (and, when the size is unchanged, its
+/// contents: the caller overwrites every element).
+fn size_to<T: Clone>(v: &mut Vec<T>, n: usize, fill: T) {
+    if v.len() != n {
+        v.clear();
+        v.resize(n, fill);
+    }
+}
+
+/// [`transform`] into `out`, reusing its buffers (no allocation and no page faults when the
+/// scene's vertex count is unchanged, as from one frame to the next).
+pub fn transform_into(
+    scene: &Scene,
+    view_projection: Mat4,
+    viewport: &Viewport,
+    guard: &GuardBand,
+    out: &mut Vertices,
+) {
     let mut object_start = Vec::with_capacity(scene.objects.len() + 1);
     let mut total = 0usize;
     for o in &scene.objects {
@@ -104,14 +127,12 @@ pub fn transform(
         })
         .collect();
 
-    let mut out = Vertices {
-        clip: vec![Vec4::ZERO; total],
-        outcode: vec![0; total],
-        screen: vec![ScreenVertex::default(); total],
-        world: vec![Vec3::ZERO; total],
-        normal: vec![Vec3::ZERO; total],
-        object_start,
-    };
+    size_to(&mut out.clip, total, Vec4::ZERO);
+    size_to(&mut out.outcode, total, 0);
+    size_to(&mut out.screen, total, ScreenVertex::default());
+    size_to(&mut out.world, total, Vec3::ZERO);
+    size_to(&mut out.normal, total, Vec3::ZERO);
+    out.object_start = object_start;
     let starts = &out.object_start;
     out.clip
         .par_chunks_mut(CHUNK)
@@ -147,7 +168,6 @@ pub fn transform(
                 normal[k] = (m.normal * mesh.normals[local]).normalize_or_zero();
             }
         });
-    out
 }
 
 #[cfg(test)]
