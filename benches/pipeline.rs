@@ -128,12 +128,15 @@ fn frame(c: &mut Criterion) {
             scene.set_size(Some(w), Some(h)).expect("size");
             for (threads, pool) in &pools {
                 let id = BenchmarkId::new(format!("{name}/{w}x{h}"), format!("{threads}_threads"));
+                // One renderer per configuration, keeping its buffers from frame to frame.
+                let mut renderer = Renderer::new();
                 g.bench_function(id, |b| {
                     b.iter(|| {
                         pool.install(|| {
-                            render(&scene, &RenderOptions::default())
-                                .stats
-                                .pixels_shaded
+                            let frame = renderer.render(&scene, &RenderOptions::default());
+                            let shaded = frame.stats.pixels_shaded;
+                            renderer.recycle(frame);
+                            shaded
                         })
                     });
                 });
