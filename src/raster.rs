@@ -129,8 +129,6 @@ struct Edge {
     step_y: i64,
     /// Biased value at the center of pixel (0, 0) of the image.
     origin: i64,
-    /// `1 / |step_x|` (0 for a horizontal edge), for estimating span ends without dividing.
-    inv_step_x: f64,
 }
 
 impl Edge {
@@ -143,16 +141,19 @@ impl Edge {
         // top-left edge; bias so that inside iff value >= 0.
         let e = dx * (half - yi) - dy * (half - xi);
         let bias = if tri.top_left & (1 << i) != 0 { 0 } else { -1 };
-        let step_x = -dy * i64::from(FIXED_ONE);
         Self {
-            step_x,
+            step_x: -dy * i64::from(FIXED_ONE),
             step_y: dx * i64::from(FIXED_ONE),
             origin: e + bias,
-            inv_step_x: if step_x == 0 {
-                0.0
-            } else {
-                1.0 / (step_x.abs() as f64)
-            },
+        }
+    }
+
+    /// `1 / |step_x|` (0 for a horizontal edge), for estimating span ends without dividing.
+    fn inv_step_x(&self) -> f64 {
+        if self.step_x == 0 {
+            0.0
+        } else {
+            1.0 / (self.step_x.abs() as f64)
         }
     }
 
@@ -166,13 +167,13 @@ impl Edge {
     /// The end is estimated in f64 (within one pixel: `|e0| < 2^52`) and then corrected with
     /// the exact integer edge function, which is cheaper than an i64 division per row.
     #[inline]
-    fn clip_span(&self, y: i64, lo: &mut i64, hi: &mut i64) {
+    fn clip_span(&self, inv_step_x: f64, y: i64, lo: &mut i64, hi: &mut i64) {
         let e0 = self.origin + self.step_y * y;
         let sx = self.step_x;
         let inside = |x: i64| e0 + sx * x >= 0;
         if sx > 0 {
             // e0 + sx x >= 0  <=>  x >= ceil(-e0 / sx)
-            let mut x = (-(e0 as f64) * self.inv_step_x).ceil() as i64;
+            let mut x = (-(e0 as f64) * inv_step_x).ceil() as i64;
             while !inside(x) {
                 x += 1;
             }
@@ -182,7 +183,7 @@ impl Edge {
             *lo = (*lo).max(x);
         } else if sx < 0 {
             // x <= floor(e0 / -sx)
-            let mut x = ((e0 as f64) * self.inv_step_x).floor() as i64;
+            let mut x = ((e0 as f64) * inv_step_x).floor() as i64;
             while !inside(x) {
                 x -= 1;
             }
@@ -215,14 +216,23 @@ pub fn raster_triangle<const COUNT: bool>(
     let oy = tri.y[0] as f32 / FIXED_ONE as f32;
     let [z0, zx, zy] = tri.z;
     let spans = x_end - x_start + 1 >= SPAN_MIN_WIDTH;
+    let inv = if spans {
+        [
+            edges[0].inv_step_x(),
+            edges[1].inv_step_x(),
+            edges[2].inv_step_x(),
+        ]
+    } else {
+        [0.0; 3]
+    };
     for y in y_start..=y_end {
         let row = (y as usize - tile.y0) * TILE_SIZE;
         let z_row = z0 + zy * (y as f32 + 0.5 - oy);
         let (xs, ys) = (i64::from(x_start), i64::from(y));
         if spans {
             let (mut lo, mut hi) = (xs, i64::from(x_end));
-            for e in &edges {
-                e.clip_span(ys, &mut lo, &mut hi);
+            for (e, inv) in edges.iter().zip(inv) {
+                e.clip_span(inv, ys, &mut lo, &mut hi);
             }
             if lo > hi {
                 continue;
