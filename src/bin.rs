@@ -7,13 +7,14 @@
 //! as compressed rows (a counting sort: offsets + items), so binning allocates two vectors per
 //! chunk rather than one per tile.
 //!
-//! Tile size: 64 x 64 after measurement (BENCHMARKS.md): a tile's depth (f32) and triangle id
-//! (u32) buffers take 32 KiB and stay in the 48 KiB L1 data cache while triangles are
-//! rasterized into them; 32 x 32 tiles quadrupled the binning work for large triangles and
-//! 128 x 128 left one of the two cores idle at the end of small frames.
+//! Tile size: 128 x 128, chosen by measurement (BENCHMARKS.md, "Tile size"): against 64 and
+//! 32 it cut the rasterization time of the 1M-triangle frame by 17% and 30% (fewer triangles
+//! straddle tile borders, so fewer are set up per tile and binned twice), and the whole
+//! 1920x1080 frames on 2 threads by 0-7%; a tile's depth and triangle-id buffers (128 KiB)
+//! stay in the 2 MiB L2, and a 1080p frame still has 135 tiles to share between the cores.
 
 /// Tile side in pixels.
-pub const TILE_SIZE: usize = 64;
+pub const TILE_SIZE: usize = 128;
 
 /// The tiles of a `width x height` image.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -176,20 +177,23 @@ const _: () = assert!(
 mod tests {
     use super::*;
 
+    const T: usize = TILE_SIZE;
+
     #[test]
     fn grid_covers_partial_tiles() {
-        let g = TileGrid::new(130, 64);
+        let g = TileGrid::new(2 * T + 2, T / 2);
         assert_eq!((g.tiles_x, g.tiles_y, g.len()), (3, 1, 3));
-        assert_eq!(g.rect(2), (128, 0, 2, 64));
+        assert_eq!(g.rect(2), (2 * T, 0, 2, T / 2));
     }
 
     #[test]
     fn bins_keep_submission_order() {
-        let g = TileGrid::new(128, 128);
+        let g = TileGrid::new(2 * T, 2 * T);
+        let t = |v: usize| v as i32;
         let rects = [
-            g.tiles_of([0, 0, 100, 10]),  // tiles 0, 1
-            g.tiles_of([70, 70, 80, 80]), // tile 3
-            g.tiles_of([0, 0, 127, 127]), // all
+            g.tiles_of([0, 0, t(T + T / 2), 10]), // tiles 0, 1
+            g.tiles_of([t(T + 6), t(T + 6), t(T + 16), t(T + 16)]), // tile 3
+            g.tiles_of([0, 0, t(2 * T - 1), t(2 * T - 1)]), // all
         ];
         let b = Bins::build(&g, &rects);
         assert_eq!(b.tile(0), &[0, 2]);

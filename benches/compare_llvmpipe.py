@@ -1,0 +1,63 @@
+#!/usr/bin/env python3
+"""specula against Mesa's llvmpipe on the same scene files, interleaved in one sitting.
+
+    python3 benches/compare_llvmpipe.py --harness /tmp/mesa-anchor [--frames 10] [--rounds 3]
+
+The harness is a copy of shared/anchors/mesa with its setup.sh run (see its README). For each
+scene and thread count, llvmpipe (render.py --mode glsl, LP_NUM_THREADS=N) and specula
+(render --threads N --frames F --json) run alternately, `rounds` times each; both time a frame
+from the loaded scene to the finished framebuffer after one warm-up frame, excluding file
+loading, mesh generation, upload/read-back and PNG encoding. Prints one JSON line per
+measurement and a Markdown table of the medians over rounds and their ratio.
+"""
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+SCENES = ["perf_10k", "perf_100k", "perf_1m", "perf_100k_4k"]
+
+
+def run(cmd, env=None):
+    out = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    if out.returncode != 0:
+        sys.exit(f"failed: {' '.join(cmd)}\n{out.stderr}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--harness", required=True)
+    ap.add_argument("--frames", type=int, default=10)
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--specula", default=os.path.join(ROOT, "target/release/specula"))
+    args = ap.parse_args()
+    py = os.path.join(args.harness, ".venv/bin/python")
+    rows = []
+    for scene in SCENES:
+        path = os.path.join(args.harness, "scenes", f"{scene}.toml")
+        for threads in (1, 2):
+            lp, sp = [], []
+            for _ in range(args.rounds):
+                env = dict(os.environ, LP_NUM_THREADS=str(threads))
+                a = run([py, os.path.join(args.harness, "render.py"), path, "-o", "/tmp/lp.png",
+                         "--mode", "glsl", "--frames", str(args.frames)], env)
+                print(json.dumps({"scene": scene, "threads": threads, **a}), flush=True)
+                lp.append(a["ms_per_frame_median"])
+                b = run([args.specula, "render", path, "-o", "/tmp/sp.png", "--threads", str(threads),
+                         "--frames", str(args.frames), "--json"])
+                print(json.dumps({"scene": scene, **b}), flush=True)
+                sp.append(b["ms_per_frame_median"])
+            rows.append((scene, threads, statistics.median(lp), statistics.median(sp)))
+    print("\n| scene | threads | llvmpipe ms | specula ms | speedup |")
+    print("|---|---|---|---|---|")
+    for scene, threads, lp, sp in rows:
+        print(f"| {scene} | {threads} | {lp:.1f} | {sp:.1f} | {lp / sp:.1f}x |")
+
+
+if __name__ == "__main__":
+    main()
