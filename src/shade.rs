@@ -151,115 +151,101 @@ impl Lighting8 {
         }
     }
 
-    /// The equation of `crate::lighting` for `N` groups of 8 points at once: `p` world
-    /// positions, `n` interpolated normals (normalized here), `m` their materials. Returns the
-    /// clamped colors.
+    /// The equation of `crate::lighting` for 8 points: `p` world positions, `n` interpolated
+    /// normals (normalized here), `m` their materials, `products` the precomputed `kd * Ld`
+    /// and `ks * Ls` per light when the 8 lanes share one side. Returns the clamped color.
     ///
-    /// The groups are independent; computing them side by side inside each light's step gives
-    /// the processor `N` independent dependency chains (the chain of one light, through two
-    /// square roots, a division and the power, is some 250 cycles long), which is what keeps
-    /// its FMA units busy.
+    /// The lights are evaluated in groups, phase by phase: first every light's geometry (`l`,
+    /// `n.l`, the specular base, the gain), then all the powers, then the sums. Each phase is
+    /// made of short independent chains, which the processor overlaps far better than one
+    /// long chain per light (two square roots, a division and a power); measured 30% faster
+    /// than light after light (BENCHMARKS.md).
     #[inline(always)]
-    fn shade<const N: usize>(
+    fn shade(
         &self,
-        p: &[Vec3x8; N],
-        n: &[Vec3x8; N],
-        m: [&Material8; N],
+        p: Vec3x8,
+        n: Vec3x8,
+        m: &Material8,
         products: Option<&[(Vec3, Vec3)]>,
-    ) -> [Vec3x8; N] {
-        let mut nrm = [Vec3x8::ZERO; N];
-        let mut v = [Vec3x8::ZERO; N];
-        let mut n_dot_v = [F32x8::ZERO; N];
-        let mut color = [Vec3x8::ZERO; N];
-        for k in 0..N {
-            let nk = n[k].normalize_or_zero();
-            nrm[k] = m[k].flip.select3(-nk, nk);
-            v[k] = if self.local_viewer {
-                (self.eye - p[k]).normalize_or_zero()
-            } else {
-                self.backward
-            };
-            n_dot_v[k] = nrm[k].dot(v[k]);
-            // ke + ka * (global ambient + the lights' unattenuated ambient)
-            color[k] = m[k].emission + m[k].ambient.hadamard(self.ambient_sum);
-        }
-        // Lights in groups: first every light's geometry (l, n.l, the specular base, the
-        // gain), then all the powers, then the sums. Each phase is made of short independent
-        // chains, which the processor overlaps far better than one long chain per light.
+    ) -> Vec3x8 {
+        let n = n.normalize_or_zero();
+        let n = m.flip.select3(-n, n);
+        let v = if self.local_viewer {
+            (self.eye - p).normalize_or_zero()
+        } else {
+            self.backward
+        };
+        let n_dot_v = n.dot(v);
+        // ke + ka * (global ambient + the lights' unattenuated ambient)
+        let mut color = m.emission + m.ambient.hadamard(self.ambient_sum);
         for (group_index, group) in self.lights.chunks(LIGHT_GROUP).enumerate() {
             let g0 = group_index * LIGHT_GROUP;
-            for k in 0..N {
-                let mut n_dot_l = [F32x8::ZERO; LIGHT_GROUP];
-                let mut base = [F32x8::ZERO; LIGHT_GROUP];
-                let mut gain = [F32x8::ZERO; LIGHT_GROUP];
-                for (g, light) in group.iter().enumerate() {
-                    let (l, att) = if light.point {
-                        let (l, d) = (light.at - p[k]).normalize_and_length();
-                        let att = match light.attenuation {
-                            Some([a, b, c]) => F32x8::ONE / d.mul_add(c, b).mul_add(d, a),
-                            None => F32x8::ONE,
-                        };
-                        (l, att)
-                    } else {
-                        (light.at, F32x8::ONE)
+            let mut n_dot_l = [F32x8::ZERO; LIGHT_GROUP];
+            let mut base = [F32x8::ZERO; LIGHT_GROUP];
+            let mut gain = [F32x8::ZERO; LIGHT_GROUP];
+            for (g, light) in group.iter().enumerate() {
+                let (l, att) = if light.point {
+                    let (l, d) = (light.at - p).normalize_and_length();
+                    let att = match light.attenuation {
+                        Some([a, b, c]) => F32x8::ONE / d.mul_add(c, b).mul_add(d, a),
+                        None => F32x8::ONE,
                     };
-                    gain[g] = match light.spot {
-                        Some((axis, cos_cutoff, exponent)) => {
-                            let c = -l.dot(axis);
-                            let inside = c.ge(cos_cutoff);
-                            att * inside.select(c.max(F32x8::ZERO).pow(exponent), F32x8::ZERO)
-                        }
-                        None => att,
-                    };
-                    let nk = nrm[k];
-                    n_dot_l[g] = nk.dot(l);
-                    base[g] = if self.blinn {
-                        // n.h with h = (l + v) / |l + v| and |l + v|^2 = 2 + 2 l.v for unit l
-                        // and v; zero where l + v vanishes, like `vectors::halfway`.
-                        // (Where l = -v exactly, n.l + n.v is exactly 0: a zero base.)
-                        let len2 = l.dot(v[k]).mul_add(F32x8::splat(2.0), F32x8::splat(2.0));
-                        let inv = len2.max(F32x8::splat(1e-12)).rsqrt();
-                        (n_dot_l[g] + n_dot_v[k]) * inv
-                    } else {
-                        // r = 2 (n.l) n - l
-                        let r = nk.mul_add(n_dot_l[g] + n_dot_l[g], -l);
-                        r.dot(v[k])
-                    };
-                }
-                // pow gives 1 for shininess 0 (and treats a negative base as 0).
-                let mut spec = [F32x8::ZERO; LIGHT_GROUP];
-                for g in 0..group.len() {
-                    spec[g] = base[g].pow(m[k].shininess);
-                }
-                let mk = m[k];
-                let mut c = color[k];
-                for (g, light) in group.iter().enumerate() {
-                    // No highlight on the dark side.
-                    let s = n_dot_l[g]
-                        .gt(F32x8::ZERO)
-                        .select(spec[g] * gain[g], F32x8::ZERO);
-                    let d = n_dot_l[g].max(F32x8::ZERO) * gain[g];
-                    let (kd_ld, ks_ls) = match products {
-                        Some(pr) => (Vec3x8::splat(pr[g0 + g].0), Vec3x8::splat(pr[g0 + g].1)),
-                        None => (
-                            mk.diffuse.hadamard(light.diffuse),
-                            mk.specular.hadamard(light.specular),
-                        ),
-                    };
-                    c = kd_ld.mul_add(d, c);
-                    c = ks_ls.mul_add(s, c);
-                    if self.attenuate_ambient {
-                        c = mk.ambient.hadamard(light.ambient).mul_add(gain[g], c);
+                    (l, att)
+                } else {
+                    (light.at, F32x8::ONE)
+                };
+                gain[g] = match light.spot {
+                    Some((axis, cos_cutoff, exponent)) => {
+                        let c = -l.dot(axis);
+                        let inside = c.ge(cos_cutoff);
+                        att * inside.select(c.max(F32x8::ZERO).pow(exponent), F32x8::ZERO)
                     }
+                    None => att,
+                };
+                n_dot_l[g] = n.dot(l);
+                base[g] = if self.blinn {
+                    // n.h with h = (l + v) / |l + v| and |l + v|^2 = 2 + 2 l.v for unit l and
+                    // v. Where l = -v exactly, n.l + n.v is exactly 0: a zero base, like
+                    // `vectors::halfway`.
+                    let len2 = l.dot(v).mul_add(F32x8::splat(2.0), F32x8::splat(2.0));
+                    let inv = len2.max(F32x8::splat(1e-12)).rsqrt();
+                    (n_dot_l[g] + n_dot_v) * inv
+                } else {
+                    // r = 2 (n.l) n - l
+                    let r = n.mul_add(n_dot_l[g] + n_dot_l[g], -l);
+                    r.dot(v)
+                };
+            }
+            // pow gives 1 for shininess 0 (and treats a negative base as 0).
+            let mut spec = [F32x8::ZERO; LIGHT_GROUP];
+            for g in 0..group.len() {
+                spec[g] = base[g].pow(m.shininess);
+            }
+            for (g, light) in group.iter().enumerate() {
+                // No highlight on the dark side.
+                let s = n_dot_l[g]
+                    .gt(F32x8::ZERO)
+                    .select(spec[g] * gain[g], F32x8::ZERO);
+                let d = n_dot_l[g].max(F32x8::ZERO) * gain[g];
+                let (kd_ld, ks_ls) = match products {
+                    Some(pr) => (Vec3x8::splat(pr[g0 + g].0), Vec3x8::splat(pr[g0 + g].1)),
+                    None => (
+                        m.diffuse.hadamard(light.diffuse),
+                        m.specular.hadamard(light.specular),
+                    ),
+                };
+                color = kd_ld.mul_add(d, color);
+                color = ks_ls.mul_add(s, color);
+                if self.attenuate_ambient {
+                    color = m.ambient.hadamard(light.ambient).mul_add(gain[g], color);
                 }
-                color[k] = c;
             }
         }
-        std::array::from_fn(|k| Vec3x8 {
-            x: color[k].x.saturate(),
-            y: color[k].y.saturate(),
-            z: color[k].z.saturate(),
-        })
+        Vec3x8 {
+            x: color.x.saturate(),
+            y: color.y.saturate(),
+            z: color.z.saturate(),
+        }
     }
 }
 
@@ -406,12 +392,9 @@ impl ShadeContext {
                     let ss: [u32; LANES] = std::array::from_fn(|i| side[at(i)]);
                     let mut scratch = None;
                     let products = self.products(&ss);
-                    let [c] = self.lighting8.shade(
-                        &[pp],
-                        &[nn],
-                        [self.material8(&ss, &mut scratch)],
-                        products,
-                    );
+                    let c =
+                        self.lighting8
+                            .shade(pp, nn, self.material8(&ss, &mut scratch), products);
                     for i in 0..LANES.min(len - start) {
                         out.push(c.lane(i));
                     }
@@ -445,10 +428,10 @@ impl ShadeContext {
             Kernel::Simd => {
                 let mut scratch = None;
                 let products = self.products(&seg.sides);
-                let [c] = self.lighting8.shade(
-                    &[seg.a],
-                    &[seg.b],
-                    [self.material8(&seg.sides, &mut scratch)],
+                let c = self.lighting8.shade(
+                    seg.a,
+                    seg.b,
+                    self.material8(&seg.sides, &mut scratch),
                     products,
                 );
                 self.quantize8(c)
