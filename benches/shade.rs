@@ -95,25 +95,34 @@ fn shade(c: &mut Criterion) {
 /// The SIMD kernel on both cores: the segments split between two threads.
 fn shade_two_threads(c: &mut Criterion) {
     let segs = segments(16384);
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("pool");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .expect("pool");
     let mut group = c.benchmark_group("shade_2_threads");
     group.throughput(Throughput::Elements((segs.len() * LANES) as u64));
     for lights in [1usize, 4, 8] {
         let ctx = context(lights);
-        group.bench_with_input(BenchmarkId::new("simd", format!("{lights}_lights")), &segs, |b, segs| {
-            let mut out = vec![[0u32; LANES]; segs.len()];
-            b.iter(|| {
-                pool.install(|| {
-                    use rayon::prelude::*;
-                    out.par_chunks_mut(256).zip(segs.par_chunks(256)).for_each(|(o, s)| {
-                        for (s, o) in s.chunks(8).zip(o.chunks_mut(8)) {
-                            ctx.shade_segments(Kernel::Simd, std::hint::black_box(s), o);
-                        }
+        group.bench_with_input(
+            BenchmarkId::new("simd", format!("{lights}_lights")),
+            &segs,
+            |b, segs| {
+                let mut out = vec![[0u32; LANES]; segs.len()];
+                b.iter(|| {
+                    pool.install(|| {
+                        use rayon::prelude::*;
+                        out.par_chunks_mut(256)
+                            .zip(segs.par_chunks(256))
+                            .for_each(|(o, s)| {
+                                for (s, o) in s.chunks(8).zip(o.chunks_mut(8)) {
+                                    ctx.shade_segments(Kernel::Simd, std::hint::black_box(s), o);
+                                }
+                            });
                     });
+                    out[7][3]
                 });
-                out[7][3]
-            });
-        });
+            },
+        );
     }
     group.finish();
 }

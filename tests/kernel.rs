@@ -146,21 +146,9 @@ proptest! {
     }
 }
 
-/// Every scene under `examples/`.
-fn example_scenes() -> Vec<std::path::PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
-    let mut v: Vec<_> = std::fs::read_dir(&dir)
-        .expect("examples/")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    v.sort();
-    v
-}
-
 #[test]
 fn every_example_renders_and_simd_matches_scalar_on_the_whole_image() {
-    let scenes = example_scenes();
+    let scenes = common::example_scenes();
     assert!(!scenes.is_empty());
     for path in scenes {
         let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));

@@ -265,25 +265,13 @@ fn explain_reports_the_analytic_surface() {
     assert!(explain(&s, 320, 0, Kernel::Simd, (1.0, 1.5)).is_err());
 }
 
-/// Every scene under `examples/`.
-fn examples() -> Vec<std::path::PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
-    let mut v: Vec<_> = std::fs::read_dir(dir)
-        .unwrap()
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    v.sort();
-    v
-}
-
 #[test]
 fn explain_json_equals_the_rendered_pixel_across_every_example() {
     let bin = env!("CARGO_BIN_EXE_specula");
     let dir = common::temp_dir("explain-all");
     let mut compared = 0;
     let mut surfaces = 0;
-    for path in examples() {
+    for path in common::example_scenes() {
         let out = dir.join("x.png");
         let o = Command::new(bin)
             .args([

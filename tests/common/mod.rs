@@ -99,3 +99,15 @@ pub fn hit_triangles(origin: Vec3, dir: Vec3, tris: &[[Vec3; 3]]) -> Option<(usi
     }
     best.map(|(_, i, w)| (i, w))
 }
+
+/// Every scene file under `examples/`, sorted.
+pub fn example_scenes() -> Vec<std::path::PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .expect("examples/")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    v.sort();
+    v
+}
