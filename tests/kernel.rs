@@ -3,8 +3,6 @@
 
 mod common;
 
-use std::path::Path;
-
 use glam::Vec3;
 use proptest::prelude::*;
 use specula::lighting::{
