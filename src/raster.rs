@@ -22,7 +22,9 @@ use glam::Vec3;
 use crate::bin::TILE_SIZE;
 use crate::fixed::{FIXED_HALF, FIXED_ONE};
 use crate::setup::{LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, ShadeTri, VertexSource, map3};
-use crate::simd::{F32x8, LANES, Mask8, Vec3x8, depth_test8, lanes_not_equal};
+use crate::simd::{
+    F32x8, LANES, Mask8, Vec3x8, coverage8, depth_test8, depth_test8_masked, lanes_not_equal,
+};
 
 /// Pixels of a full tile.
 pub const TILE_PIXELS: usize = TILE_SIZE * TILE_SIZE;
@@ -197,6 +199,15 @@ impl Edge {
     }
 }
 
+/// Largest extent (fixed point) of a triangle rasterized by the 8-lane i32 path.
+const SMALL_EXTENT: i32 = 16 * FIXED_ONE;
+
+/// `max - min` of three fixed-point coordinates.
+#[inline]
+fn extent(v: &[i32; 3]) -> i32 {
+    v[0].max(v[1]).max(v[2]) - v[0].min(v[1]).min(v[2])
+}
+
 /// Rasterizes one triangle into the tile: depth test less, id and (with `COUNT`) coverage.
 pub fn raster_triangle<const COUNT: bool>(
     tile: &TileRectPx,
@@ -216,6 +227,48 @@ pub fn raster_triangle<const COUNT: bool>(
     let oy = tri.y[0] as f32 / FIXED_ONE as f32;
     let [z0, zx, zy] = tri.z;
     let spans = x_end - x_start + 1 >= SPAN_MIN_WIDTH;
+    // Small triangles (a few pixels, as in finely tessellated meshes): 8 pixels of a row per
+    // step in i32 lanes, no per-pixel branch. Every vertex difference is then at most
+    // SMALL_EXTENT pixels, so every edge value within reach is below 2^26.
+    let small = !spans
+        && (x_start as usize - tile.x0) + LANES <= TILE_SIZE
+        && extent(&tri.x) <= SMALL_EXTENT
+        && extent(&tri.y) <= SMALL_EXTENT;
+    if small {
+        let width_mask = ((1u32 << (x_end - x_start + 1)) - 1) as u8;
+        let steps = [
+            edges[0].step_x as i32,
+            edges[1].step_x as i32,
+            edges[2].step_x as i32,
+        ];
+        let iota = F32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+        let xs = ((F32x8::splat(x_start as f32) + iota) + F32x8::splat(0.5)) - F32x8::splat(ox);
+        let start = x_start as usize - tile.x0;
+        for y in y_start..=y_end {
+            let (xi, yi) = (i64::from(x_start), i64::from(y));
+            let e = [
+                edges[0].at(xi, yi) as i32,
+                edges[1].at(xi, yi) as i32,
+                edges[2].at(xi, yi) as i32,
+            ];
+            let mask = coverage8(e, steps) & width_mask;
+            if mask == 0 {
+                continue;
+            }
+            let row = (y as usize - tile.y0) * TILE_SIZE + start;
+            if COUNT && let Some(c) = &mut buf.coverage {
+                for k in 0..LANES {
+                    if mask & (1 << k) != 0 {
+                        c[row + k] = c[row + k].saturating_add(1);
+                    }
+                }
+            }
+            let z_row = z0 + zy * (y as f32 + 0.5 - oy);
+            let z = F32x8::splat(z_row) + F32x8::splat(zx) * xs;
+            depth_test8_masked(&mut buf.depth, &mut buf.id, row, z, id, mask);
+        }
+        return;
+    }
     let inv = if spans {
         [
             edges[0].inv_step_x(),

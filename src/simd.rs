@@ -282,6 +282,50 @@ pub fn depth_test8(depth: &mut [f32], ids: &mut [u32], start: usize, z: F32x8, i
     *t = merged.to_array();
 }
 
+/// Coverage of 8 consecutive pixels by a small triangle: bit `k` is set when all three
+/// fill-rule-biased edge functions `e[i] + k * step[i]` are `>= 0` (i32: the caller guarantees
+/// the values fit, which holds for triangles a few pixels across).
+#[inline(always)]
+#[must_use]
+pub fn coverage8(e: [i32; 3], step: [i32; 3]) -> u8 {
+    let iota = i32x8::new([0, 1, 2, 3, 4, 5, 6, 7]);
+    let v = |i: usize| i32x8::splat(e[i]) + iota * i32x8::splat(step[i]);
+    let any_negative = v(0) | v(1) | v(2);
+    // The sign bits of the OR: set where some edge is negative.
+    !(wide::bytemuck::cast::<i32x8, f32x8>(any_negative).to_bitmask() as u8)
+}
+
+/// [`depth_test8`] for the lanes in `mask` only.
+#[inline(always)]
+pub fn depth_test8_masked(
+    depth: &mut [f32],
+    ids: &mut [u32],
+    start: usize,
+    z: F32x8,
+    id: u32,
+    mask: u8,
+) {
+    let (Some(d), Some(t)) = (
+        depth.get_mut(start..start + LANES),
+        ids.get_mut(start..start + LANES),
+    ) else {
+        return;
+    };
+    let (Ok(d), Ok(t)) = (
+        <&mut [f32; LANES]>::try_from(d),
+        <&mut [u32; LANES]>::try_from(t),
+    ) else {
+        return;
+    };
+    let old = f32x8::new(*d);
+    let closer = z.0.simd_lt(old) & Mask8::from_bits(mask).0;
+    *d = closer.select(z.0, old).to_array();
+    let old_ids: f32x8 = wide::bytemuck::cast(wide::u32x8::new(*t));
+    let new_ids: f32x8 = wide::bytemuck::cast(wide::u32x8::splat(id));
+    let merged: wide::u32x8 = wide::bytemuck::cast(closer.select(new_ids, old_ids));
+    *t = merged.to_array();
+}
+
 /// Bit `i` set where `ids[i] != none`: which lanes of a segment are covered.
 #[inline(always)]
 #[must_use]
@@ -688,6 +732,12 @@ mod tests {
         let q = lanes(|i| [0.0, 0.5, 1.0, 2.0, -1.0, 127.4 / 255.0, 0.999, 0.002][i]).to_u8();
         assert_eq!(q, [0, 128, 255, 255, 0, 127, 255, 1]);
         assert_eq!(lanes_not_equal(&[7, 9, 9, 7, 7, 7, 7, 1], 7), 0b1000_0110);
+        assert_eq!(coverage8([-2, 5, 100], [1, -1, 0]), 0b0011_1100);
+        assert_eq!(coverage8([0, 0, -1], [0, 0, 0]), 0);
+        let mut d2 = [0.5f32; 8];
+        let mut i2 = [3u32; 8];
+        depth_test8_masked(&mut d2, &mut i2, 0, F32x8::splat(0.1), 9, 0b0000_0101);
+        assert_eq!(i2, [9, 3, 9, 3, 3, 3, 3, 3]);
         let mut depth = [0.5f32; 10];
         let mut ids = [3u32; 10];
         depth_test8(&mut depth, &mut ids, 1, lanes(|i| i as f32 * 0.1), 9);
