@@ -383,8 +383,11 @@ impl SurfaceSource<'_> {
     }
 }
 
-/// Entries of a [`PlaneCache`] (a power of two).
-const CACHE_ENTRIES: usize = 64;
+/// Entries of a [`PlaneCache`] (a power of two): 1024 planes (94 KiB, in L2) hold the
+/// triangles of several tile rows, so that a small triangle spanning two or three rows is set
+/// up once; against 64 entries this cut the 1M-triangle frame's resolve + shade by 17%
+/// (BENCHMARKS.md).
+const CACHE_ENTRIES: usize = 1024;
 
 /// The attribute planes of recently resolved triangles, direct-mapped by triangle id, so that
 /// a triangle covering many segments of a tile is set up once. Valid for one frame; cleared

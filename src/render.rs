@@ -314,9 +314,22 @@ impl Prepared {
     /// Resolves and shades rasterized tile `t` into its RGB block (`TILE_SIZE` per row),
     /// returning the number of pixels shaded.
     pub fn shade(&self, t: usize, buffers: &TileBuffers, kernel: Kernel, rgb: &mut [u32]) -> u64 {
+        self.shade_with(t, buffers, kernel, rgb, &mut PlaneCache::new())
+    }
+
+    /// [`Prepared::shade`] with a caller-kept plane cache (cleared here), so that a thread
+    /// shading many tiles allocates it once.
+    pub fn shade_with(
+        &self,
+        t: usize,
+        buffers: &TileBuffers,
+        kernel: Kernel,
+        rgb: &mut [u32],
+        cache: &mut PlaneCache,
+    ) -> u64 {
         let rect = self.tile_rect(t);
         let src = self.source();
-        let mut cache = PlaneCache::new();
+        cache.clear();
         let mut shaded = 0u64;
         rgb.fill(self.background);
         // A tile row at a time: resolve its segments, shade them together, write them.
@@ -327,7 +340,7 @@ impl Prepared {
             segs.clear();
             at.clear();
             for x in (0..rect.w).step_by(LANES) {
-                if let Some(seg) = resolve_segment(&rect, buffers, &src, &mut cache, x, y) {
+                if let Some(seg) = resolve_segment(&rect, buffers, &src, cache, x, y) {
                     segs.push(seg);
                     at.push(x);
                 }
@@ -646,13 +659,13 @@ fn render_tiles(
         .par_chunks_exact_mut(TILE_PIXELS)
         .enumerate()
         .map_init(
-            || TileBuffers::new(options.count_coverage),
-            |buffers, (t, rgb)| {
+            || (TileBuffers::new(options.count_coverage), PlaneCache::new()),
+            |(buffers, cache), (t, rgb)| {
                 let s = Instant::now();
                 prepared.raster(t, buffers);
                 let raster = s.elapsed();
                 let s = Instant::now();
-                let shaded = prepared.shade(t, buffers, options.kernel, rgb);
+                let shaded = prepared.shade_with(t, buffers, options.kernel, rgb, cache);
                 let shade = s.elapsed();
                 if let Some(p) = options.progress {
                     p.fetch_add(1, Ordering::Relaxed);
