@@ -8,7 +8,7 @@
 //! chunk rather than one per tile.
 //!
 //! Tile size: 128 x 128, chosen by measurement (BENCHMARKS.md, "Tile size"): against 64 and
-//! 32 it cut the rasterization time of the 1M-triangle frame by 17% and 30% (fewer triangles
+//! 32 it cut the rasterization time of the 1M-triangle frame by 14% and 29% (fewer triangles
 //! straddle tile borders, so fewer are set up per tile and binned twice), and the whole
 //! 1920x1080 frames on 2 threads by 0-7%; a tile's depth and triangle-id buffers (128 KiB)
 //! stay in the 2 MiB L2, and a 1080p frame still has 135 tiles to share between the cores.
