@@ -260,26 +260,7 @@ impl F32x8 {
 /// nothing is written.
 #[inline(always)]
 pub fn depth_test8(depth: &mut [f32], ids: &mut [u32], start: usize, z: F32x8, id: u32) {
-    let (Some(d), Some(t)) = (
-        depth.get_mut(start..start + LANES),
-        ids.get_mut(start..start + LANES),
-    ) else {
-        return;
-    };
-    let (Ok(d), Ok(t)) = (
-        <&mut [f32; LANES]>::try_from(d),
-        <&mut [u32; LANES]>::try_from(t),
-    ) else {
-        return;
-    };
-    let old = f32x8::new(*d);
-    let closer = z.0.simd_lt(old);
-    *d = closer.select(z.0, old).to_array();
-    // Blend the ids through their bit patterns (a blend moves bits unchanged).
-    let old_ids: f32x8 = wide::bytemuck::cast(wide::u32x8::new(*t));
-    let new_ids: f32x8 = wide::bytemuck::cast(wide::u32x8::splat(id));
-    let merged: wide::u32x8 = wide::bytemuck::cast(closer.select(new_ids, old_ids));
-    *t = merged.to_array();
+    depth_test8_masked(depth, ids, start, z, id, 0xff);
 }
 
 /// Coverage of 8 consecutive pixels by a small triangle: bit `k` is set when all three

@@ -328,40 +328,18 @@ fn bad_options_exit_with_2() {
     let dir = temp_dir("cli-opts");
     let scene = write(&dir, "s.toml", OK_SCENE);
     let out = dir.join("o.png");
+    let (scene, out_path) = (scene.to_str().unwrap(), out.to_str().unwrap());
+    let with = |extra: &[&'static str]| {
+        let mut v = vec!["render", scene, "-o", out_path];
+        v.extend_from_slice(extra);
+        v
+    };
     for args in [
-        vec![
-            "render",
-            scene.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "--width",
-            "0",
-        ],
-        vec![
-            "render",
-            scene.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "--height",
-            "20000",
-        ],
-        vec![
-            "render",
-            scene.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "--threads",
-            "0",
-        ],
-        vec![
-            "render",
-            scene.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "--kernel",
-            "gpu",
-        ],
-        vec!["render", scene.to_str().unwrap()],
+        with(&["--width", "0"]),
+        with(&["--height", "20000"]),
+        with(&["--threads", "0"]),
+        with(&["--kernel", "gpu"]),
+        vec!["render", scene],
     ] {
         let o = specula(&args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
