@@ -143,29 +143,34 @@ pub fn transform_into(
         .enumerate()
         .for_each(|(chunk, ((((clip, outcode), screen), world), normal))| {
             let first = chunk * CHUNK;
-            // The object holding vertex `first`: the last start <= first.
+            let end = first + clip.len();
+            // The objects overlapping [first, end), each a contiguous run of its mesh.
             let mut object = starts.partition_point(|&s| s <= first) - 1;
-            for k in 0..clip.len() {
-                let global = first + k;
-                while global >= starts[object + 1] {
-                    object += 1;
-                }
+            let mut k = 0;
+            while first + k < end {
+                let (start, stop) = (starts[object], starts[object + 1].min(end));
                 let mesh = &scene.objects[object].mesh;
-                let local = global - starts[object];
                 let m = &matrices[object];
-                let p = mesh.positions[local];
-                let c = m.mvp * p.extend(1.0);
-                clip[k] = c;
-                let mut code = guard.outcode(c);
-                if code == 0 {
-                    match project(viewport, c) {
-                        Some(s) => screen[k] = s,
-                        None => code = u8::MAX,
+                let local = first + k - start;
+                let run = stop.saturating_sub(first + k);
+                let positions = &mesh.positions[local..local + run];
+                let normals = &mesh.normals[local..local + run];
+                for (i, (p, n)) in positions.iter().zip(normals).enumerate() {
+                    let c = m.mvp * p.extend(1.0);
+                    clip[k + i] = c;
+                    let mut code = guard.outcode(c);
+                    if code == 0 {
+                        match project(viewport, c) {
+                            Some(s) => screen[k + i] = s,
+                            None => code = u8::MAX,
+                        }
                     }
+                    outcode[k + i] = code;
+                    world[k + i] = m.model.transform_point3(*p);
+                    normal[k + i] = (m.normal * *n).normalize_or_zero();
                 }
-                outcode[k] = code;
-                world[k] = m.model.transform_point3(p);
-                normal[k] = (m.normal * mesh.normals[local]).normalize_or_zero();
+                k += run;
+                object += 1;
             }
         });
 }
