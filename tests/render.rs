@@ -475,3 +475,28 @@ fn gouraud_and_flat_shading_follow_their_definitions() {
     }
     assert!(checked > 300, "{checked}");
 }
+
+#[test]
+fn objects_without_triangles_between_others_are_harmless() {
+    let dir = temp_dir("empty-object");
+    write(&dir, "empty.obj", "v 0 0 0\nv 1 0 0\n# no faces\n");
+    let text = format!(
+        "[image]\nwidth = 64\nheight = 64\n[[objects]]\nmesh = {{ sphere = {{ slices = 8, stacks = 4 }} }}\n\
+         [[objects]]\nmesh = \"{}\"\n[[objects]]\nmesh = {{ cube = {{ size = 1.0 }} }}\ntranslate = [1.0, 0.0, 0.0]\n",
+        dir.join("empty.obj").display()
+    );
+    let with_empty = render_default(&scene(&text));
+    let without = render_default(&scene(&text.replace(
+        &format!(
+            "[[objects]]\nmesh = \"{}\"\n",
+            dir.join("empty.obj").display()
+        ),
+        "",
+    )));
+    assert_eq!(with_empty.stats.setup.input, 48 + 12);
+    assert_eq!(
+        with_empty.image, without.image,
+        "the empty mesh changes nothing"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
