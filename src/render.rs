@@ -682,8 +682,8 @@ fn render_tiles(
     times.tiles = t.elapsed();
 
     let t = Instant::now();
-    let (w, h) = (grid.width, grid.height);
-    let mut coverage = options.count_coverage.then(|| vec![0u16; w * h]);
+    let w = grid.width;
+    let mut coverage = options.count_coverage.then(|| vec![0u16; w * grid.height]);
     let mut pixels_shaded = 0;
     for (i, tile) in tiles.iter().enumerate() {
         pixels_shaded += tile.shaded;
@@ -704,7 +704,6 @@ fn render_tiles(
         setup.add(&c.stats);
     }
     times.total = start.elapsed();
-    let _ = h;
     Frame {
         image,
         stats: RenderStats {
