@@ -364,22 +364,18 @@ impl SurfaceSource<'_> {
         ShadeTri::new(tri, map3(tri.verts, |r| self.vertices.attributes(chunk, r)))
     }
 
-    /// The surface data of triangle `id` at pixel center `(x, y)` (absolute, +0.5): the two
-    /// attributes (world position and unnormalized normal, or the color in `a`) and the side.
+    /// Flat shading: the color of the side of `tri` that is seen (`None` when the mode is not
+    /// flat, or the face is unknown).
     #[must_use]
-    pub fn at(&self, id: u32, x: f32, y: f32) -> Option<(Vec3, Vec3, u32)> {
-        let (chunk, tri) = triangle(self.chunks, id)?;
-        if let Some((front, back)) = self.faces {
-            let face = tri.face as usize;
-            let c = if tri.is_back() {
-                back.get(face)?
-            } else {
-                front.get(face)?
-            };
-            return Some((*c, Vec3::ZERO, tri.side));
+    pub fn face_color(&self, tri: &RasterTri) -> Option<Vec3> {
+        let (front, back) = self.faces?;
+        let face = tri.face as usize;
+        if tri.is_back() {
+            back.get(face)
+        } else {
+            front.get(face)
         }
-        let (a, b) = self.shade_tri(chunk, tri).attributes_at(x, y);
-        Some((a, b, tri.side))
+        .copied()
     }
 }
 
@@ -490,14 +486,8 @@ pub fn resolve_segment(
         let id = ids[remaining.trailing_zeros() as usize];
         let lanes = !lanes_not_equal(ids, id);
         let (chunk, tri) = triangle(src.chunks, id)?;
-        let (a, b) = if let Some((front, back)) = src.faces {
-            let face = tri.face as usize;
-            let c = if tri.is_back() {
-                back.get(face)?
-            } else {
-                front.get(face)?
-            };
-            (Vec3x8::splat(*c), Vec3x8::ZERO)
+        let (a, b) = if src.faces.is_some() {
+            (Vec3x8::splat(src.face_color(tri)?), Vec3x8::ZERO)
         } else {
             let t = cache.get(src, id, chunk, tri);
             let dx = F32x8::new(std::array::from_fn(|k| px + k as f32 - t.origin.x));

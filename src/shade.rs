@@ -376,11 +376,7 @@ impl ShadeContext {
         let len = p.len().min(n.len()).min(side.len());
         match kernel {
             Kernel::Scalar => (0..len)
-                .map(|k| {
-                    let (materials, facing) = self.side(side[k]);
-                    self.lighting
-                        .color_at(materials, p[k], n[k].normalize_or_zero(), facing)
-                })
+                .map(|k| self.color_scalar(p[k], n[k], side[k]))
                 .collect(),
             Kernel::Simd => {
                 let mut out = Vec::with_capacity(len);
@@ -390,11 +386,7 @@ impl ShadeContext {
                     let pp = Vec3x8::from_vecs(std::array::from_fn(|i| p[at(i)]));
                     let nn = Vec3x8::from_vecs(std::array::from_fn(|i| n[at(i)]));
                     let ss: [u32; LANES] = std::array::from_fn(|i| side[at(i)]);
-                    let mut scratch = None;
-                    let products = self.products(&ss);
-                    let c =
-                        self.lighting8
-                            .shade(pp, nn, self.material8(&ss, &mut scratch), products);
+                    let c = self.colors8(pp, nn, &ss);
                     for i in 0..LANES.min(len - start) {
                         out.push(c.lane(i));
                     }
@@ -420,39 +412,35 @@ impl ShadeContext {
     pub fn shade_segment(&self, kernel: Kernel, seg: &Segment) -> [u32; LANES] {
         match kernel {
             Kernel::Scalar => std::array::from_fn(|i| {
-                let (materials, facing) = self.side(seg.sides[i]);
-                let n = seg.b.lane(i).normalize_or_zero();
-                let c = self.lighting.color_at(materials, seg.a.lane(i), n, facing);
+                let c = self.color_scalar(seg.a.lane(i), seg.b.lane(i), seg.sides[i]);
                 pack(quantize_rgb(c, self.srgb))
             }),
-            Kernel::Simd => {
-                let mut scratch = None;
-                let products = self.products(&seg.sides);
-                let c = self.lighting8.shade(
-                    seg.a,
-                    seg.b,
-                    self.material8(&seg.sides, &mut scratch),
-                    products,
-                );
-                self.quantize8(c)
-            }
+            Kernel::Simd => self.quantize8(self.colors8(seg.a, seg.b, &seg.sides)),
         }
+    }
+
+    /// The reference kernel at one point: the side's materials and facing, the normalized
+    /// normal, [`Lighting::color_at`].
+    fn color_scalar(&self, p: Vec3, n: Vec3, side: u32) -> Vec3 {
+        let (materials, facing) = self.side(side);
+        self.lighting
+            .color_at(materials, p, n.normalize_or_zero(), facing)
+    }
+
+    /// The SIMD kernel at 8 points, with their sides' materials and light products.
+    #[inline(always)]
+    fn colors8(&self, p: Vec3x8, n: Vec3x8, sides: &[u32; LANES]) -> Vec3x8 {
+        let mut scratch = None;
+        let products = self.products(sides);
+        self.lighting8
+            .shade(p, n, self.material8(sides, &mut scratch), products)
     }
 
     /// Shades segments per pixel like [`ShadeContext::shade_segment`]; `out` gets one entry
     /// per segment.
     pub fn shade_segments(&self, kernel: Kernel, segs: &[Segment], out: &mut [[u32; LANES]]) {
-        match kernel {
-            Kernel::Scalar => {
-                for (s, o) in segs.iter().zip(out.iter_mut()) {
-                    *o = self.shade_segment(kernel, s);
-                }
-            }
-            Kernel::Simd => {
-                for (s, o) in segs.iter().zip(out.iter_mut()) {
-                    *o = self.shade_segment(kernel, s);
-                }
-            }
+        for (s, o) in segs.iter().zip(out.iter_mut()) {
+            *o = self.shade_segment(kernel, s);
         }
     }
 
