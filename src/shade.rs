@@ -10,7 +10,7 @@ use glam::Vec3;
 use crate::framebuffer::{pack, quantize_rgb};
 use crate::lighting::{Facing, LightSource, Lighting, Material, MaterialPair, SpecularModel};
 use crate::raster::Segment;
-use crate::simd::{F32x8, LANES, Mask8, Vec3x8, pack_rgba8};
+use crate::simd::{F32x8, LANES, Mask8, Power, Vec3x8, pack_rgba8};
 
 /// Lights the SIMD kernel evaluates phase by phase (see `Lighting8::shade`).
 const LIGHT_GROUP: usize = 4;
@@ -166,7 +166,7 @@ impl Lighting8 {
         p: Vec3x8,
         n: Vec3x8,
         m: &Material8,
-        products: Option<&[(Vec3, Vec3)]>,
+        products: Option<&[LightProducts]>,
     ) -> Vec3x8 {
         let n = n.normalize_or_zero();
         let n = m.flip.select3(-n, n);
@@ -228,7 +228,10 @@ impl Lighting8 {
                     .select(spec[g] * gain[g], F32x8::ZERO);
                 let d = n_dot_l[g].max(F32x8::ZERO) * gain[g];
                 let (kd_ld, ks_ls) = match products {
-                    Some(pr) => (Vec3x8::splat(pr[g0 + g].0), Vec3x8::splat(pr[g0 + g].1)),
+                    Some(pr) => (
+                        Vec3x8::splat(pr[g0 + g].diffuse),
+                        Vec3x8::splat(pr[g0 + g].specular),
+                    ),
                     None => (
                         m.diffuse.hadamard(light.diffuse),
                         m.specular.hadamard(light.specular),
@@ -240,6 +243,226 @@ impl Lighting8 {
                     color = m.ambient.hadamard(light.ambient).mul_add(gain[g], color);
                 }
             }
+        }
+        Vec3x8 {
+            x: color.x.saturate(),
+            y: color.y.saturate(),
+            z: color.z.saturate(),
+        }
+    }
+}
+
+/// The 8 points being lit: positions, unit normals, unit view vectors and `n.v`.
+#[derive(Clone, Copy, Debug)]
+struct Surface {
+    p: Vec3x8,
+    n: Vec3x8,
+    v: Vec3x8,
+    n_dot_v: F32x8,
+}
+
+/// The per-light products of one side's material with one light's colors.
+#[derive(Clone, Copy, Debug)]
+struct LightProducts {
+    /// `kd * Ld`.
+    diffuse: Vec3,
+    /// `ks * Ls`.
+    specular: Vec3,
+    /// `ka * La` (added per light only when ambient is attenuated).
+    ambient: Vec3,
+}
+
+/// A light as the one-side kernel reads it: plain scalars, broadcast where they are used.
+#[derive(Clone, Copy, Debug)]
+struct PlainLight {
+    /// Position (point light) or unit direction toward the light (directional).
+    at: Vec3,
+    point: bool,
+    /// `(a, b, c)`, or `None` when the attenuation is identically 1.
+    attenuation: Option<[f32; 3]>,
+}
+
+/// What a side contributes that does not depend on the point, folded once.
+#[derive(Clone, Copy, Debug)]
+struct SideTerms {
+    /// `ke + ka * (global ambient + every unattenuated light ambient)`.
+    base: Vec3,
+    /// Two-sided back face: the normal is flipped.
+    flip: bool,
+    /// The specular power, planned for the side's shininess.
+    power: Power,
+}
+
+/// The kernel for the common case, 8 lanes that see the same side of the same object under
+/// lights without spots: everything that depends only on the side or the light is a scalar
+/// folded in advance, so that per light the lanes compute just
+///
+/// - `L = P - p`, `1/|L|` (one refined rsqrt), `n.l = (n.L)/|L|`, `l.v = (L.v)/|L|`,
+/// - the attenuation `1/(a + b d + c d^2)` with `d = |L|^2 / |L|`,
+/// - the specular base: Blinn `n.h = (n.l + n.v) / sqrt(2 + 2 l.v)` (as `vectors::halfway`,
+///   zero where `l = -v`), Phong `r.v = 2 (n.l)(n.v) - l.v` (`r = 2(n.l)n - l` dotted with `v`),
+/// - the power by [`Power`] (repeated squaring for integer shininess),
+///
+/// without forming `l`, `h` or `r` as vectors. The algebra is exact; only roundings differ
+/// from [`Lighting8::shade`], and both are held to the scalar reference by the same tests.
+#[derive(Clone, Debug)]
+struct OneSide {
+    lights: Vec<PlainLight>,
+    /// Per side id.
+    sides: Vec<SideTerms>,
+    eye: Vec3,
+    backward: Vec3,
+    local_viewer: bool,
+    blinn: bool,
+    attenuate_ambient: bool,
+}
+
+impl OneSide {
+    /// `None` when some light is a spot (the general kernel handles those).
+    fn new(l: &Lighting, sides: &[SideMaterial]) -> Option<Self> {
+        if l.lights.iter().any(|x| x.spot.is_some()) {
+            return None;
+        }
+        let lights: Vec<PlainLight> = l
+            .lights
+            .iter()
+            .map(|light| match light.source {
+                LightSource::Point(p) => PlainLight {
+                    at: p,
+                    point: true,
+                    attenuation: (light.attenuation != Vec3::X)
+                        .then(|| light.attenuation.to_array()),
+                },
+                LightSource::Directional(d) => PlainLight {
+                    at: d,
+                    point: false,
+                    attenuation: None,
+                },
+            })
+            .collect();
+        let ambient_sum = if l.model.attenuate_ambient {
+            l.model.global_ambient
+        } else {
+            l.lights
+                .iter()
+                .fold(l.model.global_ambient, |acc, x| acc + x.ambient)
+        };
+        let terms = sides
+            .iter()
+            .map(|side| {
+                let m = &side.material;
+                SideTerms {
+                    base: m.emission + m.ambient * ambient_sum,
+                    flip: side.flip,
+                    power: Power::new(m.shininess),
+                }
+            })
+            .collect();
+        Some(Self {
+            lights,
+            sides: terms,
+            eye: l.viewer.eye,
+            backward: l.viewer.backward,
+            local_viewer: l.model.local_viewer,
+            blinn: l.model.specular == SpecularModel::Blinn,
+            attenuate_ambient: l.model.attenuate_ambient,
+        })
+    }
+
+    /// Adds the diffuse and specular terms (and attenuated ambient) of `K` lights.
+    #[inline(always)]
+    fn group<const K: usize>(
+        &self,
+        lights: &[PlainLight],
+        products: &[LightProducts],
+        power: Power,
+        at: &Surface,
+        color: &mut Vec3x8,
+    ) {
+        let (Ok(lights), Ok(products)) = (
+            <&[PlainLight; K]>::try_from(lights),
+            <&[LightProducts; K]>::try_from(products),
+        ) else {
+            return;
+        };
+        let Surface { p, n, v, n_dot_v } = *at;
+        let mut n_dot_l = [F32x8::ZERO; K];
+        let mut base = [F32x8::ZERO; K];
+        let mut gain = [F32x8::ONE; K];
+        for g in 0..K {
+            let light = &lights[g];
+            let l_dot_v;
+            if light.point {
+                let to_light = Vec3x8::splat(light.at) - p;
+                let len2 = to_light.length_squared().max(F32x8::splat(1e-30));
+                let inv = len2.rsqrt();
+                if let Some([a, b, c]) = light.attenuation {
+                    let d = len2 * inv;
+                    gain[g] = F32x8::ONE
+                        / d.mul_add(F32x8::splat(c), F32x8::splat(b))
+                            .mul_add(d, F32x8::splat(a));
+                }
+                n_dot_l[g] = n.dot(to_light) * inv;
+                l_dot_v = to_light.dot(v) * inv;
+            } else {
+                let l = Vec3x8::splat(light.at);
+                n_dot_l[g] = n.dot(l);
+                l_dot_v = l.dot(v);
+            }
+            base[g] = if self.blinn {
+                let len2 = l_dot_v.mul_add(F32x8::splat(2.0), F32x8::splat(2.0));
+                (n_dot_l[g] + n_dot_v) * len2.max(F32x8::splat(1e-12)).rsqrt()
+            } else {
+                (n_dot_l[g] + n_dot_l[g]).mul_add(n_dot_v, -l_dot_v)
+            };
+        }
+        power.eval_each(&mut base);
+        for g in 0..K {
+            let pr = &products[g];
+            // No highlight on the dark side.
+            let s = n_dot_l[g]
+                .gt(F32x8::ZERO)
+                .select(base[g] * gain[g], F32x8::ZERO);
+            let d = n_dot_l[g].max(F32x8::ZERO) * gain[g];
+            *color = Vec3x8::splat(pr.diffuse).mul_add(d, *color);
+            *color = Vec3x8::splat(pr.specular).mul_add(s, *color);
+            if self.attenuate_ambient {
+                *color = Vec3x8::splat(pr.ambient).mul_add(gain[g], *color);
+            }
+        }
+    }
+
+    /// The clamped color of 8 points `p` with interpolated normals `n` (normalized here) that
+    /// all see side `side`, whose light products are `products`.
+    #[inline(always)]
+    fn shade(&self, p: Vec3x8, n: Vec3x8, side: usize, products: &[LightProducts]) -> Vec3x8 {
+        let terms = &self.sides[side];
+        let n = n.normalize_or_zero();
+        let n = if terms.flip { -n } else { n };
+        let v = if self.local_viewer {
+            (Vec3x8::splat(self.eye) - p).normalize_or_zero()
+        } else {
+            Vec3x8::splat(self.backward)
+        };
+        let n_dot_v = n.dot(v);
+        let mut color = Vec3x8::splat(terms.base);
+        // Lights in groups of fixed size, phase by phase (geometry, powers, sums), as in
+        // `Lighting8::shade`: the chains of different lights are independent and overlap, and
+        // a fixed group size lets the compiler keep each phase's values in registers.
+        let at = Surface { p, n, v, n_dot_v };
+        let mut lights = self.lights.as_slice();
+        let mut products = products;
+        while lights.len() >= LIGHT_GROUP {
+            let (l, rest) = lights.split_at(LIGHT_GROUP);
+            let (pr, prest) = products.split_at(LIGHT_GROUP);
+            self.group::<LIGHT_GROUP>(l, pr, terms.power, &at, &mut color);
+            (lights, products) = (rest, prest);
+        }
+        match lights.len() {
+            3 => self.group::<3>(lights, products, terms.power, &at, &mut color),
+            2 => self.group::<2>(lights, products, terms.power, &at, &mut color),
+            1 => self.group::<1>(lights, products, terms.power, &at, &mut color),
+            _ => {}
         }
         Vec3x8 {
             x: color.x.saturate(),
@@ -268,10 +491,12 @@ pub struct ShadeContext {
     sides: Vec<SideMaterial>,
     /// The same, splatted for the SIMD kernel.
     sides8: Vec<Material8>,
-    /// Per side and light (`side * lights + light`): `kd * Ld` and `ks * Ls`, the products
-    /// the kernel would otherwise form per segment.
-    products: Vec<(Vec3, Vec3)>,
+    /// Per side and light (`side * lights + light`): `kd * Ld`, `ks * Ls` and `ka * La`, the
+    /// products the kernel would otherwise form per segment.
+    products: Vec<LightProducts>,
     lighting8: Lighting8,
+    /// The one-side kernel, when the lighting has no spot light.
+    one_side: Option<OneSide>,
 }
 
 impl ShadeContext {
@@ -290,17 +515,19 @@ impl ShadeContext {
                 })
             })
             .collect();
-        let products = sides
+        let products: Vec<LightProducts> = sides
             .iter()
             .flat_map(|side| {
                 let m = side.material;
-                lighting
-                    .lights
-                    .iter()
-                    .map(move |l| (m.diffuse * l.diffuse, m.specular * l.specular))
+                lighting.lights.iter().map(move |l| LightProducts {
+                    diffuse: m.diffuse * l.diffuse,
+                    specular: m.specular * l.specular,
+                    ambient: m.ambient * l.ambient,
+                })
             })
             .collect();
         Self {
+            one_side: OneSide::new(&lighting, &sides),
             products,
             lighting8: Lighting8::new(&lighting),
             sides8: sides.iter().map(Material8::splat).collect(),
@@ -360,7 +587,7 @@ impl ShadeContext {
     /// The precomputed light products of a segment whose lanes share one side; `None` for
     /// mixed sides (the kernel forms them per lane).
     #[inline(always)]
-    fn products(&self, sides: &[u32; LANES]) -> Option<&[(Vec3, Vec3)]> {
+    fn products(&self, sides: &[u32; LANES]) -> Option<&[LightProducts]> {
         let lights = self.lighting.lights.len();
         let s = sides[0] as usize;
         sides
@@ -427,11 +654,16 @@ impl ShadeContext {
             .color_at(materials, p, n.normalize_or_zero(), facing)
     }
 
-    /// The SIMD kernel at 8 points, with their sides' materials and light products.
+    /// The SIMD kernel at 8 points, with their sides' materials and light products: the
+    /// one-side kernel when the 8 lanes share a side and the lighting allows it, else the
+    /// general one.
     #[inline(always)]
     fn colors8(&self, p: Vec3x8, n: Vec3x8, sides: &[u32; LANES]) -> Vec3x8 {
-        let mut scratch = None;
         let products = self.products(sides);
+        if let (Some(one), Some(pr)) = (&self.one_side, products) {
+            return one.shade(p, n, sides[0] as usize, pr);
+        }
+        let mut scratch = None;
         self.lighting8
             .shade(p, n, self.material8(sides, &mut scratch), products)
     }

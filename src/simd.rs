@@ -255,6 +255,85 @@ impl F32x8 {
     }
 }
 
+/// `x^e` for one exponent `e >= 0` fixed in advance (a material's shininess), planned once and
+/// evaluated on many lanes.
+///
+/// An integer exponent up to [`Power::MAX_INT`] runs as repeated squaring (at most
+/// `2 log2(e)` multiplications instead of a log2 and an exp2): the relative error is below
+/// `e * 2^-24`. The base is first raised to `floor = 1e-30^(1/e)`, so that no intermediate
+/// power drops below 1e-30: no denormal (and no slow microcode assist) ever occurs, and bases
+/// under the floor, whose true power is below 1e-30, give 1e-30, invisible in 8 bits. Other
+/// exponents use [`F32x8::pow`]. Negative bases count as 0, and `e = 0` gives 1, as in `pow`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Power {
+    exp: f32,
+    /// The exponent when it is a small integer (`Some(0)` for `e = 0`).
+    int: Option<u32>,
+    floor: f32,
+}
+
+impl Power {
+    /// The largest exponent evaluated by repeated squaring.
+    pub const MAX_INT: u32 = 4096;
+
+    /// Plans `x^exp`.
+    #[must_use]
+    pub fn new(exp: f32) -> Self {
+        let int =
+            (exp >= 0.0 && exp.fract() == 0.0 && exp <= Self::MAX_INT as f32).then_some(exp as u32);
+        let floor = match int {
+            Some(n) if n > 0 => 1e-30f32.powf(1.0 / n as f32),
+            _ => 0.0,
+        };
+        Self { exp, int, floor }
+    }
+
+    /// `x^exp` on every lane.
+    #[inline(always)]
+    #[must_use]
+    pub fn eval(&self, x: F32x8) -> F32x8 {
+        let mut v = [x];
+        self.eval_each(&mut v);
+        v[0]
+    }
+
+    /// `x^exp` for each of several vectors, in place: the squarings of the different vectors
+    /// are independent, so they overlap (one loop, `K` chains).
+    #[inline(always)]
+    pub fn eval_each<const K: usize>(&self, xs: &mut [F32x8; K]) {
+        let Some(mut n) = self.int else {
+            for x in xs.iter_mut() {
+                *x = x.pow(F32x8::splat(self.exp));
+            }
+            return;
+        };
+        if n == 0 {
+            *xs = [F32x8::ONE; K];
+            return;
+        }
+        // `max` returns its second operand for NaN: a NaN base counts as the floor.
+        let floor = F32x8::splat(self.floor);
+        let mut base = xs.map(|x| x.max(floor));
+        // The lowest set bit starts the product, then square and multiply up.
+        while n & 1 == 0 {
+            base = base.map(|b| b * b);
+            n >>= 1;
+        }
+        let mut acc = base;
+        n >>= 1;
+        while n > 0 {
+            base = base.map(|b| b * b);
+            if n & 1 == 1 {
+                for (a, b) in acc.iter_mut().zip(&base) {
+                    *a = *a * *b;
+                }
+            }
+            n >>= 1;
+        }
+        *xs = acc;
+    }
+}
+
 /// The depth test of 8 consecutive pixels: where `z < depth`, `depth` becomes `z` and `ids`
 /// becomes `id`. `depth` and `ids` must hold at least 8 values from `start`; otherwise
 /// nothing is written.
@@ -666,6 +745,43 @@ mod tests {
         assert_eq!(
             F32x8::splat(-0.5).pow(F32x8::splat(3.0)).to_array(),
             [0.0; 8]
+        );
+    }
+
+    #[test]
+    fn planned_powers_match_powf_and_never_go_denormal() {
+        let b = lanes(|i| [0.0, 1e-6, 0.05, 0.3, 0.5, 0.9, 0.999, 1.0][i]);
+        for s in [
+            0.0f32, 1.0, 2.0, 3.0, 7.0, 40.0, 64.0, 128.0, 4096.0, 12.5, 5000.0,
+        ] {
+            let p = Power::new(s);
+            assert_eq!(p.int.is_some(), s.fract() == 0.0 && s <= 4096.0, "{s}");
+            let got = p.eval(b).to_array();
+            let direct = b.pow(F32x8::splat(s)).to_array();
+            for (i, g) in got.iter().enumerate() {
+                let x = b.to_array()[i];
+                let want = crate::lighting::power(x, s);
+                // The documented bound: relative e 2^-24 (rounding per squaring doubles), or
+                // pow's 2e-5.
+                let rel = (s * 2f32.powi(-24)).max(2e-5);
+                assert!(
+                    (g - want).abs() <= rel * want + 1e-15,
+                    "{x}^{s}: {g} vs {want}"
+                );
+                if p.int.is_some() {
+                    assert!(g.is_normal(), "{x}^{s} = {g} is not normal");
+                }
+                assert!((g - direct[i]).abs() <= 2.0 * rel * want + 1e-15);
+            }
+        }
+        let neg = Power::new(3.0).eval(F32x8::splat(-0.5)).to_array();
+        assert!(
+            neg.iter().all(|&v| v <= 1e-29),
+            "negative bases count as 0: {neg:?}"
+        );
+        assert_eq!(
+            Power::new(0.0).eval(F32x8::splat(-2.0)).to_array(),
+            [1.0; 8]
         );
     }
 

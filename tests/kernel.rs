@@ -144,6 +144,50 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(600))]
+
+    /// The one-side kernel (8 lanes on one side, no spot lights, integer or fractional
+    /// shininess) within one 8-bit level of the reference on every lane.
+    #[test]
+    fn one_side_kernel_matches_the_scalar_reference(
+        model in model(),
+        lights in prop::collection::vec(light().prop_map(|l| Light { spot: None, ..l }), 0..7),
+        front in material(),
+        back in material(),
+        int_shininess in prop_oneof![Just(None), (0u32..=128).prop_map(Some)],
+        srgb in any::<bool>(),
+        points in prop::collection::vec(vector(3.0), LANES),
+        normals in prop::collection::vec(vector(1.0), LANES),
+        side in 0u32..2,
+        eye in vector(8.0),
+    ) {
+        let (mut front, mut back) = (front, back);
+        if let Some(s) = int_shininess {
+            front.shininess = s as f32;
+            back.shininess = (s / 2) as f32;
+        }
+        let lighting = Lighting {
+            model,
+            lights,
+            viewer: Viewer { eye, backward: Vec3::new(-0.2, 0.4, 0.9).normalize() },
+        };
+        let ctx = ShadeContext::new(lighting, vec![MaterialPair { front, back }], srgb);
+        let seg = Segment {
+            mask: 0xff,
+            a: Vec3x8::from_vecs(std::array::from_fn(|i| points[i])),
+            b: Vec3x8::from_vecs(std::array::from_fn(|i| normals[i])),
+            sides: [side; LANES],
+        };
+        let simd = ctx.shade_segment(Kernel::Simd, &seg);
+        let scalar = ctx.shade_segment(Kernel::Scalar, &seg);
+        for i in 0..LANES {
+            let (a, b) = (specula::framebuffer::unpack(simd[i]), specula::framebuffer::unpack(scalar[i]));
+            prop_assert!(common::channel_diff(a, b) <= 1, "lane {i}: simd {a:?} scalar {b:?}");
+        }
+    }
+}
+
 #[test]
 fn every_example_renders_and_simd_matches_scalar_on_the_whole_image() {
     let scenes = common::example_scenes();
