@@ -5,10 +5,10 @@
 //! - Coverage is exact: integer edge functions of the fixed-point vertices, evaluated at
 //!   pixel centers, with the top-left rule (a center exactly on an edge is inside only for a
 //!   top or left edge). Shared edges are therefore drawn exactly once.
-//! - Narrow triangles (bounding box under [`SPAN_MIN_WIDTH`] pixels inside the tile) are
-//!   stepped pixel by pixel; wider ones get, per row, the exact span where all three edge
-//!   functions are non-negative (by integer division), and only the depth test runs per
-//!   pixel. Both compute the same coverage and the same depth per pixel.
+//! - Triangles up to 64 pixels across test 8-pixel blocks of their bounding box with i32 edge
+//!   functions; larger ones get, per row, the exact span where all three edge functions are
+//!   non-negative (estimated in f64, corrected exactly), tested in 8-pixel blocks with masked
+//!   ends. Both compute the same coverage and the same depth per pixel.
 //! - Depth test "less" in f32, screen-linear depth in `[0, 1]`, cleared to 1 (the far plane).
 //!   The triangle-id buffer remembers which triangle won each pixel; triangles arrive in
 //!   submission order, so the first of two equal depths wins.
@@ -22,14 +22,10 @@ use glam::Vec3;
 use crate::bin::TILE_SIZE;
 use crate::fixed::{FIXED_HALF, FIXED_ONE};
 use crate::setup::{LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, ShadeTri, VertexSource, map3};
-use crate::simd::{
-    F32x8, LANES, Mask8, Vec3x8, coverage8, depth_test8, depth_test8_masked, lanes_not_equal,
-};
+use crate::simd::{EdgeSteps, F32x8, LANES, Mask8, Vec3x8, depth_test8_masked, lanes_not_equal};
 
 /// Pixels of a full tile.
 pub const TILE_PIXELS: usize = TILE_SIZE * TILE_SIZE;
-/// Triangles at least this wide (within the tile) are rasterized by spans.
-pub const SPAN_MIN_WIDTH: i32 = 8;
 
 /// A tile's pixel rectangle in the image.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -199,8 +195,10 @@ impl Edge {
     }
 }
 
-/// Largest extent (fixed point) of a triangle rasterized by the 8-lane i32 path.
-const SMALL_EXTENT: i32 = 16 * FIXED_ONE;
+/// Largest extent (fixed point) of a triangle rasterized in 8-pixel blocks with i32 edge
+/// functions: with every vertex difference at most 64 pixels (2^14 in 24.8) and every
+/// evaluated pixel within 73 pixels of a vertex, `|E| <= 2 * 2^14 * 73 * 2^8 < 2^30`.
+const BLOCK_EXTENT: i32 = 64 * FIXED_ONE;
 
 /// `max - min` of three fixed-point coordinates.
 #[inline]
@@ -208,7 +206,68 @@ fn extent(v: &[i32; 3]) -> i32 {
     v[0].max(v[1]).max(v[2]) - v[0].min(v[1]).min(v[2])
 }
 
+/// The starts of the fewest 8-pixel blocks that cover tile columns `lo..=hi` (`hi < TILE_SIZE`):
+/// from `lo`, moved left where the last block would pass the tile's right edge. Unaligned, so
+/// a 3-pixel triangle costs one block per row, not two.
+#[inline(always)]
+fn blocks(lo: usize, hi: usize) -> impl Iterator<Item = usize> {
+    let n = (hi + 1 - lo).div_ceil(LANES);
+    let first = lo.min(TILE_SIZE.saturating_sub(n * LANES));
+    (0..n).map(move |k| first + k * LANES)
+}
+
+/// Lanes `k` of the 8-pixel block starting at tile column `bx` with `lo <= bx + k <= hi`.
+#[inline(always)]
+fn column_mask(bx: usize, lo: usize, hi: usize) -> u8 {
+    if hi < bx || lo >= bx + LANES {
+        return 0;
+    }
+    let from = lo.saturating_sub(bx);
+    let to = (hi - bx).min(LANES - 1);
+    ((0xffu32 << from) & (0xffu32 >> (LANES - 1 - to))) as u8
+}
+
+/// What every path needs to write one triangle's fragments into the tile.
+struct Target<'a> {
+    tile: &'a TileRectPx,
+    buf: &'a mut TileBuffers,
+    id: u32,
+    /// Depth plane: `z = z_row(y) + zx ((x + 0.5) - ox)`, `z_row = z0 + zy ((y + 0.5) - oy)`.
+    z0: f32,
+    zx: f32,
+    zy: f32,
+    ox: f32,
+    oy: f32,
+}
+
+impl Target<'_> {
+    /// Depth-tests the lanes `mask` of tile row `y` (absolute), block at tile column `bx`.
+    /// Every path computes a pixel's depth with this one formula.
+    #[inline(always)]
+    fn block<const COUNT: bool>(&mut self, y: i32, bx: usize, mask: u8) {
+        let iota = F32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+        let row = (y as usize - self.tile.y0) * TILE_SIZE + bx;
+        if COUNT && let Some(c) = &mut self.buf.coverage {
+            for k in 0..LANES {
+                if mask & (1 << k) != 0 {
+                    c[row + k] = c[row + k].saturating_add(1);
+                }
+            }
+        }
+        let z_row = self.z0 + self.zy * (y as f32 + 0.5 - self.oy);
+        let x = (self.tile.x0 + bx) as f32;
+        let xs = ((F32x8::splat(x) + iota) + F32x8::splat(0.5)) - F32x8::splat(self.ox);
+        let z = F32x8::splat(z_row) + F32x8::splat(self.zx) * xs;
+        depth_test8_masked(&mut self.buf.depth, &mut self.buf.id, row, z, self.id, mask);
+    }
+}
+
 /// Rasterizes one triangle into the tile: depth test less, id and (with `COUNT`) coverage.
+///
+/// Two paths with the same coverage and depth per pixel: triangles up to [`BLOCK_EXTENT`]
+/// across (nearly all of a tessellated mesh) test 8-pixel blocks of their bounding box with
+/// i32 edge functions, no per-pixel branch; larger ones get, per row, the exact span where all
+/// three edge functions are non-negative, then full blocks with masked ends.
 pub fn raster_triangle<const COUNT: bool>(
     tile: &TileRectPx,
     tri: &RasterTri,
@@ -223,124 +282,79 @@ pub fn raster_triangle<const COUNT: bool>(
         return;
     }
     let edges = [Edge::new(tri, 0), Edge::new(tri, 1), Edge::new(tri, 2)];
-    let ox = tri.x[0] as f32 / FIXED_ONE as f32;
-    let oy = tri.y[0] as f32 / FIXED_ONE as f32;
     let [z0, zx, zy] = tri.z;
-    let spans = x_end - x_start + 1 >= SPAN_MIN_WIDTH;
-    // Small triangles (a few pixels, as in finely tessellated meshes): 8 pixels of a row per
-    // step in i32 lanes, no per-pixel branch. Every vertex difference is then at most
-    // SMALL_EXTENT pixels, so every edge value within reach is below 2^26.
-    let small = !spans
-        && (x_start as usize - tile.x0) + LANES <= TILE_SIZE
-        && extent(&tri.x) <= SMALL_EXTENT
-        && extent(&tri.y) <= SMALL_EXTENT;
-    if small {
-        let width_mask = ((1u32 << (x_end - x_start + 1)) - 1) as u8;
-        let steps = [
-            edges[0].step_x as i32,
-            edges[1].step_x as i32,
-            edges[2].step_x as i32,
-        ];
-        let iota = F32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
-        let xs = ((F32x8::splat(x_start as f32) + iota) + F32x8::splat(0.5)) - F32x8::splat(ox);
-        let start = x_start as usize - tile.x0;
-        for y in y_start..=y_end {
-            let (xi, yi) = (i64::from(x_start), i64::from(y));
-            let e = [
-                edges[0].at(xi, yi) as i32,
-                edges[1].at(xi, yi) as i32,
-                edges[2].at(xi, yi) as i32,
-            ];
-            let mask = coverage8(e, steps) & width_mask;
-            if mask == 0 {
-                continue;
-            }
-            let row = (y as usize - tile.y0) * TILE_SIZE + start;
-            if COUNT && let Some(c) = &mut buf.coverage {
-                for k in 0..LANES {
-                    if mask & (1 << k) != 0 {
-                        c[row + k] = c[row + k].saturating_add(1);
-                    }
+    let mut target = Target {
+        tile,
+        buf,
+        id,
+        z0,
+        zx,
+        zy,
+        ox: tri.x[0] as f32 / FIXED_ONE as f32,
+        oy: tri.y[0] as f32 / FIXED_ONE as f32,
+    };
+    // Tile columns of the clipped bounding box.
+    let (lo, hi) = (x_start as usize - tile.x0, x_end as usize - tile.x0);
+    if extent(&tri.x) <= BLOCK_EXTENT && extent(&tri.y) <= BLOCK_EXTENT {
+        // Edge values fit i32 here (see BLOCK_EXTENT): step them per block and per row.
+        let steps = EdgeSteps::new(edges.map(|e| e.step_x as i32));
+        let step8 = edges.map(|e| (e.step_x * LANES as i64) as i32);
+        let step_y = edges.map(|e| e.step_y as i32);
+        if hi - lo < LANES {
+            // One block per row (most triangles of a finely tessellated mesh).
+            let bx = lo.min(TILE_SIZE - LANES);
+            let columns = column_mask(bx, lo, hi);
+            let bx_abs = i64::from((tile.x0 + bx) as i32);
+            let mut e = edges.map(|edge| edge.at(bx_abs, i64::from(y_start)) as i32);
+            for y in y_start..=y_end {
+                let mask = steps.coverage(e) & columns;
+                if mask != 0 {
+                    target.block::<COUNT>(y, bx, mask);
+                }
+                for i in 0..3 {
+                    e[i] += step_y[i];
                 }
             }
-            let z_row = z0 + zy * (y as f32 + 0.5 - oy);
-            let z = F32x8::splat(z_row) + F32x8::splat(zx) * xs;
-            depth_test8_masked(&mut buf.depth, &mut buf.id, row, z, id, mask);
+            return;
+        }
+        let mut columns = [0u8; TILE_SIZE / LANES];
+        let mut n = 0;
+        for (m, bx) in columns.iter_mut().zip(blocks(lo, hi)) {
+            *m = column_mask(bx, lo, hi);
+            n += 1;
+        }
+        let first = blocks(lo, hi).next().unwrap_or(lo);
+        let bx_abs = i64::from((tile.x0 + first) as i32);
+        let mut e_row = edges.map(|edge| edge.at(bx_abs, i64::from(y_start)) as i32);
+        for y in y_start..=y_end {
+            let mut e = e_row;
+            for (k, &columns) in columns[..n].iter().enumerate() {
+                let mask = steps.coverage(e) & columns;
+                if mask != 0 {
+                    target.block::<COUNT>(y, first + k * LANES, mask);
+                }
+                for i in 0..3 {
+                    e[i] += step8[i];
+                }
+            }
+            for i in 0..3 {
+                e_row[i] += step_y[i];
+            }
         }
         return;
     }
-    let inv = if spans {
-        [
-            edges[0].inv_step_x(),
-            edges[1].inv_step_x(),
-            edges[2].inv_step_x(),
-        ]
-    } else {
-        [0.0; 3]
-    };
+    let inv = edges.map(|e| e.inv_step_x());
     for y in y_start..=y_end {
-        let row = (y as usize - tile.y0) * TILE_SIZE;
-        let z_row = z0 + zy * (y as f32 + 0.5 - oy);
-        let (xs, ys) = (i64::from(x_start), i64::from(y));
-        if spans {
-            let (mut lo, mut hi) = (xs, i64::from(x_end));
-            for (e, inv) in edges.iter().zip(inv) {
-                e.clip_span(inv, ys, &mut lo, &mut hi);
-            }
-            if lo > hi {
-                continue;
-            }
-            let (lo, hi) = (lo as usize, hi as usize);
-            let span = row + lo - tile.x0..=row + hi - tile.x0;
-            if COUNT && let Some(c) = &mut buf.coverage {
-                for v in &mut c[span.clone()] {
-                    *v = v.saturating_add(1);
-                }
-            }
-            // 8 pixels per step, then one by one; both compute z = z_row + zx * (x + 0.5 - ox)
-            // with the same roundings.
-            let mut x = lo;
-            let (start, end) = (span.start(), span.end() + 1);
-            let mut i = *start;
-            let iota = F32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
-            while i + LANES <= end {
-                let xs = (F32x8::splat(x as f32) + iota + F32x8::splat(0.5)) - F32x8::splat(ox);
-                let z = F32x8::splat(z_row) + F32x8::splat(zx) * xs;
-                depth_test8(&mut buf.depth, &mut buf.id, i, z, id);
-                i += LANES;
-                x += LANES;
-            }
-            while i < end {
-                let z = z_row + zx * ((x as f32 + 0.5) - ox);
-                if z < buf.depth[i] {
-                    buf.depth[i] = z;
-                    buf.id[i] = id;
-                }
-                i += 1;
-                x += 1;
-            }
-        } else {
-            let mut e = [
-                edges[0].at(xs, ys),
-                edges[1].at(xs, ys),
-                edges[2].at(xs, ys),
-            ];
-            for x in x_start..=x_end {
-                if (e[0] | e[1] | e[2]) >= 0 {
-                    let i = row + x as usize - tile.x0;
-                    let z = z_row + zx * ((x as f32 + 0.5) - ox);
-                    if COUNT && let Some(c) = &mut buf.coverage {
-                        c[i] = c[i].saturating_add(1);
-                    }
-                    if z < buf.depth[i] {
-                        buf.depth[i] = z;
-                        buf.id[i] = id;
-                    }
-                }
-                e[0] += edges[0].step_x;
-                e[1] += edges[1].step_x;
-                e[2] += edges[2].step_x;
-            }
+        let (mut l, mut h) = (i64::from(x_start), i64::from(x_end));
+        for (e, inv) in edges.iter().zip(inv) {
+            e.clip_span(inv, i64::from(y), &mut l, &mut h);
+        }
+        if l > h {
+            continue;
+        }
+        let (l, h) = (l as usize - tile.x0, h as usize - tile.x0);
+        for bx in blocks(l, h) {
+            target.block::<COUNT>(y, bx, column_mask(bx, l, h));
         }
     }
 }
@@ -430,13 +444,13 @@ impl PlaneCache {
         id: u32,
         chunk: &SetupChunk,
         tri: &RasterTri,
-    ) -> ShadeTri {
+    ) -> &ShadeTri {
         let slot = id as usize & (CACHE_ENTRIES - 1);
         if self.ids[slot] != id {
             self.ids[slot] = id;
             self.planes[slot] = src.shade_tri(chunk, tri);
         }
-        self.planes[slot]
+        &self.planes[slot]
     }
 }
 
@@ -455,6 +469,10 @@ pub struct Segment {
 
 /// Resolves the 8 pixels of tile row `y` starting at tile column `x` (a multiple of 8):
 /// `None` when none is covered. Uncovered lanes repeat a covered lane's data.
+///
+/// Inlined into the shading loop: returned through memory, the 232-byte segment cost a
+/// store-forwarding stall per segment (5% of a 10k-triangle frame).
+#[inline(always)]
 #[must_use]
 pub fn resolve_segment(
     tile: &TileRectPx,
@@ -472,6 +490,7 @@ pub fn resolve_segment(
     }
     let px = (tile.x0 + x) as f32 + 0.5;
     let py = (tile.y0 + y) as f32 + 0.5;
+    let iota = F32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
     // One SIMD evaluation per distinct triangle in the segment (usually one, two or three),
     // its lanes selected; uncovered lanes take the first triangle's values.
     let mut seg = Segment {
@@ -490,7 +509,7 @@ pub fn resolve_segment(
             (Vec3x8::splat(src.face_color(tri)?), Vec3x8::ZERO)
         } else {
             let t = cache.get(src, id, chunk, tri);
-            let dx = F32x8::new(std::array::from_fn(|k| px + k as f32 - t.origin.x));
+            let dx = F32x8::splat(px - t.origin.x) + iota;
             let dy = F32x8::splat(py - t.origin.y);
             let plane = |p: &[f32; 3]| {
                 dx.mul_add(
@@ -514,18 +533,17 @@ pub fn resolve_segment(
             )
         };
         // The first triangle fills every lane (covered or not), the others only theirs.
-        let take = if first { 0xff } else { lanes };
-        if take == 0xff {
+        if first {
             seg.a = a;
             seg.b = b;
+            seg.sides = [tri.side; LANES];
         } else {
-            let m = Mask8::from_bits(take);
+            let m = Mask8::from_bits(lanes);
             seg.a = m.select3(a, seg.a);
             seg.b = m.select3(b, seg.b);
-        }
-        for (lane, side) in seg.sides.iter_mut().enumerate() {
-            if take & (1 << lane) != 0 {
-                *side = tri.side;
+            for (lane, side) in seg.sides.iter_mut().enumerate() {
+                let take = (lanes >> lane) & 1 != 0;
+                *side = if take { tri.side } else { *side };
             }
         }
         first = false;

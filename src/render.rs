@@ -24,8 +24,8 @@ use crate::framebuffer::{TiledImage, pack, quantize_rgb, unpack};
 use crate::lighting::Facing;
 use crate::mesh::Mesh;
 use crate::raster::{
-    PlaneCache, Segment, SurfaceSource, TILE_PIXELS, TileBuffers, TileRectPx, raster_tile,
-    resolve_segment, triangle,
+    PlaneCache, SurfaceSource, TILE_PIXELS, TileBuffers, TileRectPx, raster_tile, resolve_segment,
+    triangle,
 };
 use crate::scene::{Scene, ShadingMode};
 use crate::setup::{
@@ -331,38 +331,27 @@ impl Prepared {
         let src = self.source();
         cache.clear();
         let mut shaded = 0u64;
-        rgb.fill(self.background);
-        // A tile row at a time: resolve its segments, shade them together, write them.
-        let mut segs: Vec<Segment> = Vec::with_capacity(TILE_SIZE / LANES);
-        let mut at: Vec<usize> = Vec::with_capacity(TILE_SIZE / LANES);
-        let mut colors = vec![[0u32; LANES]; TILE_SIZE / LANES];
-        for y in 0..rect.h {
-            segs.clear();
-            at.clear();
-            for x in (0..rect.w).step_by(LANES) {
-                if let Some(seg) = resolve_segment(&rect, buffers, &src, cache, x, y) {
-                    segs.push(seg);
-                    at.push(x);
-                }
-            }
-            match self.mode {
-                ShadingMode::Phong => self.shade.shade_segments(kernel, &segs, &mut colors),
-                ShadingMode::Gouraud | ShadingMode::Flat => {
-                    for (seg, c) in segs.iter().zip(colors.iter_mut()) {
-                        *c = self.shade.color_segment(kernel, seg);
+        // Segment by segment: resolve, shade, write (background where nothing was drawn).
+        for (y, row) in rgb.chunks_exact_mut(TILE_SIZE).enumerate() {
+            let (inside, outside) = row.split_at_mut(if y < rect.h { rect.w } else { 0 });
+            outside.fill(self.background);
+            for (x, out) in (0..).step_by(LANES).zip(inside.chunks_mut(LANES)) {
+                let Some(seg) = resolve_segment(&rect, buffers, &src, cache, x, y) else {
+                    out.fill(self.background);
+                    continue;
+                };
+                let c = match self.mode {
+                    ShadingMode::Phong => self.shade.shade_segment(kernel, &seg),
+                    ShadingMode::Gouraud | ShadingMode::Flat => {
+                        self.shade.color_segment(kernel, &seg)
                     }
-                }
-            }
-            for ((seg, &x), c) in segs.iter().zip(&at).zip(&colors) {
-                let row = &mut rgb[y * TILE_SIZE + x..y * TILE_SIZE + x + LANES];
-                if seg.mask == 0xff {
-                    row.copy_from_slice(c);
-                } else {
-                    for (lane, (px, c)) in row.iter_mut().zip(c).enumerate() {
-                        if seg.mask & (1 << lane) != 0 {
-                            *px = *c;
-                        }
-                    }
+                };
+                for (lane, (px, c)) in out.iter_mut().zip(c).enumerate() {
+                    *px = if seg.mask & (1 << lane) != 0 {
+                        c
+                    } else {
+                        self.background
+                    };
                 }
                 shaded += u64::from(seg.mask.count_ones());
             }

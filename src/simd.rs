@@ -344,15 +344,36 @@ pub fn depth_test8(depth: &mut [f32], ids: &mut [u32], start: usize, z: F32x8, i
 
 /// Coverage of 8 consecutive pixels by a small triangle: bit `k` is set when all three
 /// fill-rule-biased edge functions `e[i] + k * step[i]` are `>= 0` (i32: the caller guarantees
-/// the values fit, which holds for triangles a few pixels across).
+/// the values fit, which holds for triangles a few dozen pixels across).
 #[inline(always)]
 #[must_use]
 pub fn coverage8(e: [i32; 3], step: [i32; 3]) -> u8 {
-    let iota = i32x8::new([0, 1, 2, 3, 4, 5, 6, 7]);
-    let v = |i: usize| i32x8::splat(e[i]) + iota * i32x8::splat(step[i]);
-    let any_negative = v(0) | v(1) | v(2);
-    // The sign bits of the OR: set where some edge is negative.
-    !(wide::bytemuck::cast::<i32x8, f32x8>(any_negative).to_bitmask() as u8)
+    EdgeSteps::new(step).coverage(e)
+}
+
+/// The per-lane offsets `k * step[i]` (`k = 0..8`) of three edge functions, formed once per
+/// triangle so that each 8-pixel coverage test is three adds, an OR and a sign mask.
+#[derive(Clone, Copy, Debug)]
+pub struct EdgeSteps([i32x8; 3]);
+
+impl EdgeSteps {
+    /// Offsets for the per-pixel steps `step`.
+    #[inline(always)]
+    #[must_use]
+    pub fn new(step: [i32; 3]) -> Self {
+        let iota = i32x8::new([0, 1, 2, 3, 4, 5, 6, 7]);
+        Self(step.map(|s| iota * i32x8::splat(s)))
+    }
+
+    /// Bit `k` set where all three `e[i] + k * step[i]` are `>= 0`.
+    #[inline(always)]
+    #[must_use]
+    pub fn coverage(&self, e: [i32; 3]) -> u8 {
+        let v = |i: usize| i32x8::splat(e[i]) + self.0[i];
+        let any_negative = v(0) | v(1) | v(2);
+        // The sign bits of the OR: set where some edge is negative.
+        !(wide::bytemuck::cast::<i32x8, f32x8>(any_negative).to_bitmask() as u8)
+    }
 }
 
 /// [`depth_test8`] for the lanes in `mask` only.
