@@ -155,11 +155,6 @@ impl Edge {
         }
     }
 
-    #[inline]
-    fn at(&self, x: i64, y: i64) -> i64 {
-        self.origin + self.step_x * x + self.step_y * y
-    }
-
     /// Narrows `[lo, hi]` to the pixels of row `y` where this edge is non-negative.
     ///
     /// The end is estimated in f64 (within one pixel: `|e0| < 2^52`) and then corrected with
@@ -192,6 +187,41 @@ impl Edge {
         } else if e0 < 0 {
             *hi = *lo - 1;
         }
+    }
+}
+
+/// The three edge functions of a triangle within [`BLOCK_EXTENT`], in i32 relative to the
+/// center of one pixel: the same integers as [`Edge`] (the same formula, exactly, without
+/// overflow), without the i64 products.
+struct SmallEdges {
+    /// Biased values at the reference pixel.
+    at: [i32; 3],
+    /// Change per pixel to the right.
+    step_x: [i32; 3],
+    /// Change per pixel down.
+    step_y: [i32; 3],
+}
+
+impl SmallEdges {
+    /// The edges at the center of pixel `(px, py)`, which must lie within 73 pixels of every
+    /// vertex (see [`BLOCK_EXTENT`]).
+    #[inline(always)]
+    fn new(tri: &RasterTri, px: i32, py: i32) -> Self {
+        let (cx, cy) = (px * FIXED_ONE + FIXED_HALF, py * FIXED_ONE + FIXED_HALF);
+        let mut e = Self {
+            at: [0; 3],
+            step_x: [0; 3],
+            step_y: [0; 3],
+        };
+        for i in 0..3 {
+            let j = (i + 1) % 3;
+            let (dx, dy) = (tri.x[j] - tri.x[i], tri.y[j] - tri.y[i]);
+            let bias = if tri.top_left & (1 << i) != 0 { 0 } else { -1 };
+            e.at[i] = dx * (cy - tri.y[i]) - dy * (cx - tri.x[i]) + bias;
+            e.step_x[i] = -dy * FIXED_ONE;
+            e.step_y[i] = dx * FIXED_ONE;
+        }
+        e
     }
 }
 
@@ -281,7 +311,6 @@ pub fn raster_triangle<const COUNT: bool>(
     if x_start > x_end || y_start > y_end {
         return;
     }
-    let edges = [Edge::new(tri, 0), Edge::new(tri, 1), Edge::new(tri, 2)];
     let [z0, zx, zy] = tri.z;
     let mut target = Target {
         tile,
@@ -297,19 +326,19 @@ pub fn raster_triangle<const COUNT: bool>(
     let (lo, hi) = (x_start as usize - tile.x0, x_end as usize - tile.x0);
     if extent(&tri.x) <= BLOCK_EXTENT && extent(&tri.y) <= BLOCK_EXTENT {
         // Edge values fit i32 here (see BLOCK_EXTENT): step them per block and per row.
-        let steps = EdgeSteps::new(edges.map(|e| e.step_x as i32));
-        let step8 = edges.map(|e| (e.step_x * LANES as i64) as i32);
-        let step_y = edges.map(|e| e.step_y as i32);
+        let first = blocks(lo, hi).next().unwrap_or(lo);
+        let edges = SmallEdges::new(tri, (tile.x0 + first) as i32, y_start);
+        let steps = EdgeSteps::new(edges.step_x);
+        let step8 = edges.step_x.map(|s| s * LANES as i32);
+        let step_y = edges.step_y;
         if hi - lo < LANES {
             // One block per row (most triangles of a finely tessellated mesh).
-            let bx = lo.min(TILE_SIZE - LANES);
-            let columns = column_mask(bx, lo, hi);
-            let bx_abs = i64::from((tile.x0 + bx) as i32);
-            let mut e = edges.map(|edge| edge.at(bx_abs, i64::from(y_start)) as i32);
+            let columns = column_mask(first, lo, hi);
+            let mut e = edges.at;
             for y in y_start..=y_end {
                 let mask = steps.coverage(e) & columns;
                 if mask != 0 {
-                    target.block::<COUNT>(y, bx, mask);
+                    target.block::<COUNT>(y, first, mask);
                 }
                 for i in 0..3 {
                     e[i] += step_y[i];
@@ -323,9 +352,7 @@ pub fn raster_triangle<const COUNT: bool>(
             *m = column_mask(bx, lo, hi);
             n += 1;
         }
-        let first = blocks(lo, hi).next().unwrap_or(lo);
-        let bx_abs = i64::from((tile.x0 + first) as i32);
-        let mut e_row = edges.map(|edge| edge.at(bx_abs, i64::from(y_start)) as i32);
+        let mut e_row = edges.at;
         for y in y_start..=y_end {
             let mut e = e_row;
             for (k, &columns) in columns[..n].iter().enumerate() {
@@ -343,6 +370,7 @@ pub fn raster_triangle<const COUNT: bool>(
         }
         return;
     }
+    let edges = [Edge::new(tri, 0), Edge::new(tri, 1), Edge::new(tri, 2)];
     let inv = edges.map(|e| e.inv_step_x());
     for y in y_start..=y_end {
         let (mut l, mut h) = (i64::from(x_start), i64::from(x_end));
@@ -541,13 +569,59 @@ pub fn resolve_segment(
             let m = Mask8::from_bits(lanes);
             seg.a = m.select3(a, seg.a);
             seg.b = m.select3(b, seg.b);
-            for (lane, side) in seg.sides.iter_mut().enumerate() {
-                let take = (lanes >> lane) & 1 != 0;
-                *side = if take { tri.side } else { *side };
-            }
+            seg.sides = m.select_u32(tri.side, seg.sides);
         }
         first = false;
         remaining &= !lanes;
     }
     Some(seg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The i32 edges of the block path are the i64 edges of the span path, at every pixel a
+    /// block can evaluate, for triangles up to the block extent anywhere in a large image.
+    #[test]
+    fn small_edges_equal_the_i64_edges() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = |m: i32| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state % m as u64) as i32
+        };
+        for _ in 0..2000 {
+            let (ox, oy) = (next(16000 * FIXED_ONE), next(16000 * FIXED_ONE));
+            let x = [ox, ox + next(BLOCK_EXTENT + 1), ox + next(BLOCK_EXTENT + 1)];
+            let y = [oy + next(BLOCK_EXTENT + 1), oy, oy + next(BLOCK_EXTENT + 1)];
+            let tri = RasterTri {
+                x,
+                y,
+                z: [0.0; 3],
+                bbox: [0; 4],
+                verts: [0; 3],
+                face: 0,
+                side: 0,
+                top_left: next(8) as u8,
+            };
+            let (min_x, min_y) = (x.iter().min().unwrap() / FIXED_ONE, oy / FIXED_ONE);
+            // The farthest reference a block can take: 8 pixels left of the bounding box.
+            let (px, py) = (min_x - 8 + next(8), min_y + next(4));
+            let small = SmallEdges::new(&tri, px, py);
+            for i in 0..3 {
+                let e = Edge::new(&tri, i);
+                for (dx, dy) in [(0, 0), (72, 0), (0, 65), (72, 65), (next(72), next(65))] {
+                    let want =
+                        e.origin + e.step_x * i64::from(px + dx) + e.step_y * i64::from(py + dy);
+                    let got = i64::from(small.at[i])
+                        + i64::from(small.step_x[i]) * i64::from(dx)
+                        + i64::from(small.step_y[i]) * i64::from(dy);
+                    assert_eq!(got, want, "edge {i} of {tri:?} at +({dx}, {dy})");
+                    assert!(want.abs() < 1 << 31, "i32 range");
+                }
+            }
+        }
+    }
 }

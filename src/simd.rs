@@ -500,6 +500,16 @@ impl Mask8 {
         Self(wide::bytemuck::cast(set))
     }
 
+    /// `if self { a } else { b }` per lane, for a u32 value `a` and u32 lanes `b`.
+    #[inline(always)]
+    #[must_use]
+    pub fn select_u32(self, a: u32, b: [u32; LANES]) -> [u32; LANES] {
+        let a: f32x8 = wide::bytemuck::cast(wide::u32x8::splat(a));
+        let b: f32x8 = wide::bytemuck::cast(wide::u32x8::new(b));
+        let r: wide::u32x8 = wide::bytemuck::cast(self.0.select(a, b));
+        r.to_array()
+    }
+
     /// `if self { a } else { b }` per lane.
     #[inline(always)]
     #[must_use]
