@@ -355,10 +355,16 @@ pub fn raster_triangle<const COUNT: bool>(
         let mut e_row = edges.at;
         for y in y_start..=y_end {
             let mut e = e_row;
+            // A row of a triangle is one span: after covered blocks, the first empty block
+            // ends the row.
+            let mut inside = false;
             for (k, &columns) in columns[..n].iter().enumerate() {
                 let mask = steps.coverage(e) & columns;
                 if mask != 0 {
                     target.block::<COUNT>(y, first + k * LANES, mask);
+                    inside = true;
+                } else if inside {
+                    break;
                 }
                 for i in 0..3 {
                     e[i] += step8[i];
