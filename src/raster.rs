@@ -407,6 +407,7 @@ pub struct SurfaceSource<'a> {
 
 impl SurfaceSource<'_> {
     /// The attribute planes of a triangle.
+    #[inline]
     #[must_use]
     pub fn shade_tri(&self, chunk: &SetupChunk, tri: &RasterTri) -> ShadeTri {
         ShadeTri::new(tri, map3(tri.verts, |r| self.vertices.attributes(chunk, r)))

@@ -424,6 +424,7 @@ pub struct ShadeTri {
 
 impl ShadeTri {
     /// Sets up the planes of triangle `tri` whose vertices (in `tri`'s order) carry `v`.
+    #[inline]
     #[must_use]
     pub fn new(tri: &RasterTri, v: [VertexAttributes; 3]) -> Self {
         let s = map3([0, 1, 2], |i| pixels(tri.x[i], tri.y[i]));
