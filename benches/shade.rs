@@ -92,37 +92,35 @@ fn shade(c: &mut Criterion) {
     group.finish();
 }
 
-/// The SIMD kernel on both cores: the segments split between two threads.
+/// The SIMD kernel on both cores: each thread shades its own copy of the one-thread
+/// benchmark's segments (the same L2-resident working set per core), `REPEAT` times per
+/// iteration so that waking the second worker is a small part of an iteration.
 fn shade_two_threads(c: &mut Criterion) {
-    let segs = segments(16384);
+    const REPEAT: usize = 4;
+    let segs = segments(4096);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(2)
         .build()
         .expect("pool");
     let mut group = c.benchmark_group("shade_2_threads");
-    group.throughput(Throughput::Elements((segs.len() * LANES) as u64));
+    group.throughput(Throughput::Elements(
+        (2 * REPEAT * segs.len() * LANES) as u64,
+    ));
     for lights in [1usize, 4, 8] {
         let ctx = context(lights);
-        group.bench_with_input(
-            BenchmarkId::new("simd", format!("{lights}_lights")),
-            &segs,
-            |b, segs| {
-                let mut out = vec![[0u32; LANES]; segs.len()];
-                b.iter(|| {
-                    pool.install(|| {
-                        use rayon::prelude::*;
-                        out.par_chunks_mut(256)
-                            .zip(segs.par_chunks(256))
-                            .for_each(|(o, s)| {
-                                for (s, o) in s.chunks(8).zip(o.chunks_mut(8)) {
-                                    ctx.shade_segments(Kernel::Simd, std::hint::black_box(s), o);
-                                }
-                            });
-                    });
-                    out[7][3]
-                });
-            },
-        );
+        let work = |out: &mut Vec<[u32; LANES]>| {
+            for _ in 0..REPEAT {
+                for (s, o) in segs.chunks(8).zip(out.chunks_mut(8)) {
+                    ctx.shade_segments(Kernel::Simd, std::hint::black_box(s), o);
+                }
+            }
+            out[7][3]
+        };
+        group.bench_function(BenchmarkId::new("simd", format!("{lights}_lights")), |b| {
+            let mut a = vec![[0u32; LANES]; segs.len()];
+            let mut b2 = vec![[0u32; LANES]; segs.len()];
+            b.iter(|| pool.install(|| rayon::join(|| work(&mut a), || work(&mut b2))));
+        });
     }
     group.finish();
 }
