@@ -294,7 +294,7 @@ impl Target<'_> {
 
 /// Rasterizes one triangle into the tile: depth test less, id and (with `COUNT`) coverage.
 ///
-/// Two paths with the same coverage and depth per pixel: triangles up to [`BLOCK_EXTENT`]
+/// Two paths with the same coverage and depth per pixel: triangles up to 64 pixels
 /// across (nearly all of a tessellated mesh) test 8-pixel blocks of their bounding box with
 /// i32 edge functions, no per-pixel branch; larger ones get, per row, the exact span where all
 /// three edge functions are non-negative, then full blocks with masked ends.

@@ -4,6 +4,11 @@
 //! Two kernels evaluate the same equation: [`Kernel::Scalar`], one point at a time through the
 //! reference [`crate::lighting::Lighting::color_at`], and [`Kernel::Simd`], 8 points per step.
 //! Both consume the same structure-of-arrays input, so either slots into the pipeline.
+//!
+//! The SIMD kernel has two forms: `OneSide`, for the common case of 8 lanes that see one side
+//! of one object under lights without spots (per-side and per-light constants folded in
+//! advance), and `Lighting8`, the general form (lanes of mixed sides, spot lights). Both are
+//! held to the scalar reference by the same tests.
 
 use glam::Vec3;
 

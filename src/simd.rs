@@ -18,6 +18,9 @@
 //!   mantissa `m` in `[sqrt(1/2), sqrt(2))` (absolute error below 1.2e-7) and `2^f` from a
 //!   degree-7 polynomial (relative error below 3e-9); the relative error of the power is below
 //!   `3e-7 + 1e-7 |e|` (2e-5 at shininess 128), far inside one 8-bit level.
+//! - [`Power`]: an exponent fixed in advance; an integer one up to 4096 by repeated squaring
+//!   (relative error below `e 2^-24`, no intermediate below 1e-30, hence no denormal), any
+//!   other by [`F32x8::pow`].
 
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
