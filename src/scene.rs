@@ -471,6 +471,29 @@ impl<'de, const ALPHA: bool> Deserialize<'de> for Triple<ALPHA> {
     }
 }
 
+/// An integer (a pixel coordinate, a light index); the range is checked where it is used.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Int(i64);
+
+impl<'de> Deserialize<'de> for Int {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = Int;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                write!(f, "an integer")
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Int, E> {
+                Ok(Int(v))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Int, E> {
+                Ok(Int(i64::try_from(v).unwrap_or(i64::MAX)))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
 /// An image side: an integer in `1..=16384`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Side(u32);
@@ -601,9 +624,9 @@ struct RawScene {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields, expecting = "an [[overlays]] table")]
 struct RawOverlay {
-    pixel: Option<Spanned<[i64; 2]>>,
+    pixel: Option<Spanned<[Int; 2]>>,
     point: Option<V3>,
-    light: Option<Spanned<i64>>,
+    light: Option<Spanned<Int>>,
     vectors: Option<Vec<Spanned<String>>>,
     eta: Option<Spanned<[Num; 2]>>,
     length: Option<Spanned<Num>>,
@@ -907,7 +930,7 @@ fn build_overlay(
             ));
         }
         (Some(px), None) => {
-            let [x, y] = *px.get_ref();
+            let [Int(x), Int(y)] = *px.get_ref();
             if !(0..i64::from(image.width)).contains(&x)
                 || !(0..i64::from(image.height)).contains(&y)
             {
@@ -947,7 +970,7 @@ fn build_overlay(
         .any(|v| !matches!(v, VectorKind::N | VectorKind::V));
     let light = match &o.light {
         Some(l) => {
-            let v = *l.get_ref();
+            let Int(v) = *l.get_ref();
             if v < 0 || v as usize >= lights {
                 return Err(src.invalid(
                     &l.span(),
@@ -1323,6 +1346,18 @@ mod tests {
         );
         let e = error(&format!("{base}[[overlays]]\npixel = [1, 2]\nlight = 3\n"));
         assert!(e.contains("overlays[0].light"), "{e}");
+        for (text, key) in [
+            ("pixel = [10.5, 2]", "pixel[0]"),
+            ("pixel = [1, 2]\nlight = \"one\"", "light"),
+        ] {
+            let e = error(&format!("{base}[[overlays]]\n{text}\n"));
+            assert!(
+                e.contains(&format!("overlays[0].{key}"))
+                    && e.contains("expected an integer")
+                    && !e.contains("i64"),
+                "{e}"
+            );
+        }
         let e = error(&format!(
             "{base}[[overlays]]\npixel = [1, 2]\npoint = [0.0, 0.0, 0.0]\n"
         ));
