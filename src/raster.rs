@@ -129,16 +129,25 @@ struct Edge {
     origin: i64,
 }
 
+/// Edge `i` of a triangle (from vertex `i` to `i + 1`): its fixed-point deltas `(dx, dy)`
+/// and the fill-rule bias (0 for a top or left edge, else -1) that makes "inside" exactly
+/// `E >= 0`. Vertices lie within the guard band (`|x| < 2^23`), so the deltas fit i32.
+#[inline(always)]
+fn edge_terms(tri: &RasterTri, i: usize) -> (i32, i32, i32) {
+    let j = (i + 1) % 3;
+    let bias = if tri.top_left & (1 << i) != 0 { 0 } else { -1 };
+    (tri.x[j] - tri.x[i], tri.y[j] - tri.y[i], bias)
+}
+
 impl Edge {
     fn new(tri: &RasterTri, i: usize) -> Self {
-        let j = (i + 1) % 3;
         let (xi, yi) = (i64::from(tri.x[i]), i64::from(tri.y[i]));
-        let (dx, dy) = (i64::from(tri.x[j]) - xi, i64::from(tri.y[j]) - yi);
+        let (dx, dy, bias) = edge_terms(tri, i);
+        let (dx, dy, bias) = (i64::from(dx), i64::from(dy), i64::from(bias));
         let half = i64::from(FIXED_HALF);
         // E at P = (half, half), the center of pixel (0, 0); inside iff E > 0, or E == 0 on a
         // top-left edge; bias so that inside iff value >= 0.
         let e = dx * (half - yi) - dy * (half - xi);
-        let bias = if tri.top_left & (1 << i) != 0 { 0 } else { -1 };
         Self {
             step_x: -dy * i64::from(FIXED_ONE),
             step_y: dx * i64::from(FIXED_ONE),
@@ -214,9 +223,7 @@ impl SmallEdges {
             step_y: [0; 3],
         };
         for i in 0..3 {
-            let j = (i + 1) % 3;
-            let (dx, dy) = (tri.x[j] - tri.x[i], tri.y[j] - tri.y[i]);
-            let bias = if tri.top_left & (1 << i) != 0 { 0 } else { -1 };
+            let (dx, dy, bias) = edge_terms(tri, i);
             e.at[i] = dx * (cy - tri.y[i]) - dy * (cx - tri.x[i]) + bias;
             e.step_x[i] = -dy * FIXED_ONE;
             e.step_y[i] = dx * FIXED_ONE;

@@ -471,26 +471,31 @@ impl<'de, const ALPHA: bool> Deserialize<'de> for Triple<ALPHA> {
     }
 }
 
+/// Reads any TOML integer as an i64 (a u64 past `i64::MAX` saturates, which every range check
+/// then rejects), saying `expecting` on any other value.
+struct IntVisitor(fn(&mut fmt::Formatter) -> fmt::Result);
+
+impl Visitor<'_> for IntVisitor {
+    type Value = i64;
+    fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        (self.0)(f)
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<i64, E> {
+        Ok(v)
+    }
+    fn visit_u64<E: de::Error>(self, v: u64) -> Result<i64, E> {
+        Ok(i64::try_from(v).unwrap_or(i64::MAX))
+    }
+}
+
 /// An integer (a pixel coordinate, a light index); the range is checked where it is used.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Int(i64);
 
 impl<'de> Deserialize<'de> for Int {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct V;
-        impl Visitor<'_> for V {
-            type Value = Int;
-            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                write!(f, "an integer")
-            }
-            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Int, E> {
-                Ok(Int(v))
-            }
-            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Int, E> {
-                Ok(Int(i64::try_from(v).unwrap_or(i64::MAX)))
-            }
-        }
-        d.deserialize_any(V)
+        d.deserialize_any(IntVisitor(|f| write!(f, "an integer")))
+            .map(Int)
     }
 }
 
@@ -500,20 +505,9 @@ struct Side(u32);
 
 impl<'de> Deserialize<'de> for Side {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct V;
-        impl Visitor<'_> for V {
-            type Value = i64;
-            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                write!(f, "an integer number of pixels in 1..={MAX_IMAGE_SIZE}")
-            }
-            fn visit_i64<E: de::Error>(self, v: i64) -> Result<i64, E> {
-                Ok(v)
-            }
-            fn visit_u64<E: de::Error>(self, v: u64) -> Result<i64, E> {
-                Ok(i64::try_from(v).unwrap_or(i64::MAX))
-            }
-        }
-        let v = d.deserialize_any(V)?;
+        let v = d.deserialize_any(IntVisitor(|f| {
+            write!(f, "an integer number of pixels in 1..={MAX_IMAGE_SIZE}")
+        }))?;
         u32::try_from(v)
             .ok()
             .filter(|v| (1..=MAX_IMAGE_SIZE).contains(v))

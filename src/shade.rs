@@ -13,7 +13,9 @@
 use glam::Vec3;
 
 use crate::framebuffer::{pack, quantize_rgb};
-use crate::lighting::{Facing, LightSource, Lighting, Material, MaterialPair, SpecularModel};
+use crate::lighting::{
+    Facing, Light, LightSource, Lighting, Material, MaterialPair, SpecularModel,
+};
 use crate::raster::Segment;
 use crate::simd::{F32x8, LANES, Mask8, Power, Vec3x8, pack_rgba8};
 
@@ -97,6 +99,32 @@ struct Light8 {
     specular: Vec3x8,
 }
 
+/// A light's position (point light) or direction toward it (directional), whether it is a
+/// point light, and its `(a, b, c)` attenuation unless that is identically 1 (a directional
+/// light, or `(1, 0, 0)`).
+fn light_geometry(light: &Light) -> (Vec3, bool, Option<[f32; 3]>) {
+    match light.source {
+        LightSource::Point(p) => (
+            p,
+            true,
+            (light.attenuation != Vec3::X).then(|| light.attenuation.to_array()),
+        ),
+        LightSource::Directional(d) => (d, false, None),
+    }
+}
+
+/// `global_ambient`, plus every light's ambient when it is not attenuated (then
+/// `sum ka La_i = ka sum La_i` is added once).
+fn ambient_sum(l: &Lighting) -> Vec3 {
+    if l.model.attenuate_ambient {
+        l.model.global_ambient
+    } else {
+        l.lights
+            .iter()
+            .fold(l.model.global_ambient, |acc, x| acc + x.ambient)
+    }
+}
+
 /// The lighting environment splatted for the 8-lane kernel.
 #[derive(Clone, Debug)]
 struct Lighting8 {
@@ -117,15 +145,11 @@ impl Lighting8 {
             .lights
             .iter()
             .map(|light| {
-                let (at, point) = match light.source {
-                    LightSource::Point(p) => (p, true),
-                    LightSource::Directional(d) => (d, false),
-                };
+                let (at, point, attenuation) = light_geometry(light);
                 Light8 {
                     at: Vec3x8::splat(at),
                     point,
-                    attenuation: (point && light.attenuation != Vec3::X)
-                        .then(|| light.attenuation.to_array().map(F32x8::splat)),
+                    attenuation: attenuation.map(|a| a.map(F32x8::splat)),
                     spot: light.spot.map(|s| {
                         (
                             Vec3x8::splat(s.direction),
@@ -143,13 +167,7 @@ impl Lighting8 {
             lights,
             eye: Vec3x8::splat(l.viewer.eye),
             backward: Vec3x8::splat(l.viewer.backward),
-            ambient_sum: Vec3x8::splat(if l.model.attenuate_ambient {
-                l.model.global_ambient
-            } else {
-                l.lights
-                    .iter()
-                    .fold(l.model.global_ambient, |acc, x| acc + x.ambient)
-            }),
+            ambient_sum: Vec3x8::splat(ambient_sum(l)),
             local_viewer: l.model.local_viewer,
             blinn: l.model.specular == SpecularModel::Blinn,
             attenuate_ambient: l.model.attenuate_ambient,
@@ -328,30 +346,19 @@ impl OneSide {
         if l.lights.iter().any(|x| x.spot.is_some()) {
             return None;
         }
-        let lights: Vec<PlainLight> = l
+        let lights = l
             .lights
             .iter()
-            .map(|light| match light.source {
-                LightSource::Point(p) => PlainLight {
-                    at: p,
-                    point: true,
-                    attenuation: (light.attenuation != Vec3::X)
-                        .then(|| light.attenuation.to_array()),
-                },
-                LightSource::Directional(d) => PlainLight {
-                    at: d,
-                    point: false,
-                    attenuation: None,
-                },
+            .map(|light| {
+                let (at, point, attenuation) = light_geometry(light);
+                PlainLight {
+                    at,
+                    point,
+                    attenuation,
+                }
             })
             .collect();
-        let ambient_sum = if l.model.attenuate_ambient {
-            l.model.global_ambient
-        } else {
-            l.lights
-                .iter()
-                .fold(l.model.global_ambient, |acc, x| acc + x.ambient)
-        };
+        let ambient_sum = ambient_sum(l);
         let terms = sides
             .iter()
             .map(|side| {

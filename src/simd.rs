@@ -337,23 +337,6 @@ impl Power {
     }
 }
 
-/// The depth test of 8 consecutive pixels: where `z < depth`, `depth` becomes `z` and `ids`
-/// becomes `id`. `depth` and `ids` must hold at least 8 values from `start`; otherwise
-/// nothing is written.
-#[inline(always)]
-pub fn depth_test8(depth: &mut [f32], ids: &mut [u32], start: usize, z: F32x8, id: u32) {
-    depth_test8_masked(depth, ids, start, z, id, 0xff);
-}
-
-/// Coverage of 8 consecutive pixels by a small triangle: bit `k` is set when all three
-/// fill-rule-biased edge functions `e[i] + k * step[i]` are `>= 0` (i32: the caller guarantees
-/// the values fit, which holds for triangles a few dozen pixels across).
-#[inline(always)]
-#[must_use]
-pub fn coverage8(e: [i32; 3], step: [i32; 3]) -> u8 {
-    EdgeSteps::new(step).coverage(e)
-}
-
 /// The per-lane offsets `k * step[i]` (`k = 0..8`) of three edge functions, formed once per
 /// triangle so that each 8-pixel coverage test is three adds, an OR and a sign mask.
 #[derive(Clone, Copy, Debug)]
@@ -379,7 +362,9 @@ impl EdgeSteps {
     }
 }
 
-/// [`depth_test8`] for the lanes in `mask` only.
+/// The depth test of the lanes in `mask` of 8 consecutive pixels: where `z < depth`, `depth`
+/// becomes `z` and `ids` becomes `id`. `depth` and `ids` must hold at least 8 values from
+/// `start`; otherwise nothing is written.
 #[inline(always)]
 pub fn depth_test8_masked(
     depth: &mut [f32],
@@ -863,15 +848,18 @@ mod tests {
         let q = lanes(|i| [0.0, 0.5, 1.0, 2.0, -1.0, 127.4 / 255.0, 0.999, 0.002][i]).to_u8();
         assert_eq!(q, [0, 128, 255, 255, 0, 127, 255, 1]);
         assert_eq!(lanes_not_equal(&[7, 9, 9, 7, 7, 7, 7, 1], 7), 0b1000_0110);
-        assert_eq!(coverage8([-2, 5, 100], [1, -1, 0]), 0b0011_1100);
-        assert_eq!(coverage8([0, 0, -1], [0, 0, 0]), 0);
+        assert_eq!(
+            EdgeSteps::new([1, -1, 0]).coverage([-2, 5, 100]),
+            0b0011_1100
+        );
+        assert_eq!(EdgeSteps::new([0, 0, 0]).coverage([0, 0, -1]), 0);
         let mut d2 = [0.5f32; 8];
         let mut i2 = [3u32; 8];
         depth_test8_masked(&mut d2, &mut i2, 0, F32x8::splat(0.1), 9, 0b0000_0101);
         assert_eq!(i2, [9, 3, 9, 3, 3, 3, 3, 3]);
         let mut depth = [0.5f32; 10];
         let mut ids = [3u32; 10];
-        depth_test8(&mut depth, &mut ids, 1, lanes(|i| i as f32 * 0.1), 9);
+        depth_test8_masked(&mut depth, &mut ids, 1, lanes(|i| i as f32 * 0.1), 9, 0xff);
         assert_eq!(ids, [3, 9, 9, 9, 9, 9, 3, 3, 3, 3]);
         assert_eq!(depth[1..6], [0.0, 0.1, 0.2, 0.3, 0.4]);
         assert_eq!(depth[6..9], [0.5, 0.5, 0.5]);
