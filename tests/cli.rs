@@ -4,20 +4,8 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-use common::{temp_dir, write};
-
-fn specula(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_specula"))
-        .args(args)
-        .output()
-        .expect("run specula")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use common::{specula, stderr, temp_dir, write};
 
 const OK_SCENE: &str = "[image]\nwidth = 32\nheight = 24\n[[lights]]\nposition = [1.0, 2.0, 3.0]\n\
                         [[objects]]\nmesh = { sphere = { radius = 1.0, slices = 8, stacks = 4 } }\n";

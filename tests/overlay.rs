@@ -3,8 +3,6 @@
 
 mod common;
 
-use std::process::Command;
-
 use common::{pixel_ray, scene};
 use glam::{Vec2, Vec3};
 use specula::draw::{VectorKind, vector_color};
@@ -266,27 +264,21 @@ fn explain_reports_the_analytic_surface() {
 
 #[test]
 fn explain_json_equals_the_rendered_pixel_across_every_example() {
-    let bin = env!("CARGO_BIN_EXE_specula");
     let dir = common::temp_dir("explain-all");
     let mut compared = 0;
     let mut surfaces = 0;
     for path in common::example_scenes() {
         let out = dir.join("x.png");
-        let o = Command::new(bin)
-            .args([
-                "render",
-                path.to_str().unwrap(),
-                "-o",
-                out.to_str().unwrap(),
-            ])
-            .output()
-            .unwrap();
-        assert!(
-            o.status.success(),
-            "{}: {}",
-            path.display(),
-            String::from_utf8_lossy(&o.stderr)
-        );
+        common::specula_ok(&[
+            "render",
+            path.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        // Overlays are drawn over the render; explain reports the shaded pixel.
+        let overlay_scene = std::fs::read_to_string(&path)
+            .unwrap()
+            .contains("[[overlays]]");
         let img = image::open(&out).unwrap().to_rgb8();
         let (w, h) = img.dimensions();
         // A 3 x 3 grid of pixels, off the tile boundaries.
@@ -302,22 +294,13 @@ fn explain_json_equals_the_rendered_pixel_across_every_example() {
             (2, 3),
         ] {
             let (x, y) = (w * fx / 4 + 3, h * fy / 4 + 1);
-            let o = Command::new(bin)
-                .args([
-                    "explain",
-                    path.to_str().unwrap(),
-                    "--pixel",
-                    &format!("{x},{y}"),
-                    "--json",
-                ])
-                .output()
-                .unwrap();
-            assert!(
-                o.status.success(),
-                "{}: {}",
-                path.display(),
-                String::from_utf8_lossy(&o.stderr)
-            );
+            let o = common::specula_ok(&[
+                "explain",
+                path.to_str().unwrap(),
+                "--pixel",
+                &format!("{x},{y}"),
+                "--json",
+            ]);
             let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
             let rgb8: Vec<u8> = v["rgb8"]
                 .as_array()
@@ -326,10 +309,6 @@ fn explain_json_equals_the_rendered_pixel_across_every_example() {
                 .map(|c| c.as_u64().unwrap() as u8)
                 .collect();
             let written = img.get_pixel(x, y).0;
-            // Overlays are drawn over the render; explain reports the shaded pixel.
-            let overlay_scene = std::fs::read_to_string(&path)
-                .unwrap()
-                .contains("[[overlays]]");
             if !overlay_scene {
                 assert_eq!(
                     rgb8,

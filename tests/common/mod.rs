@@ -3,11 +3,33 @@
 #![allow(dead_code, reason = "each test binary uses a different subset")]
 
 use std::path::Path;
+use std::process::{Command, Output};
 
 use glam::{Vec3, Vec4};
 use specula::render::{Frame, RenderOptions, render};
 use specula::scene::Scene;
 use specula::shade::Kernel;
+
+/// Runs the `specula` binary with `args`.
+pub fn specula(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_specula"))
+        .args(args)
+        .output()
+        .expect("run specula")
+}
+
+/// The standard error of a run, as text.
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Runs `specula` with `args` and asserts that it succeeds (naming the arguments and showing
+/// standard error otherwise).
+pub fn specula_ok(args: &[&str]) -> Output {
+    let o = specula(args);
+    assert!(o.status.success(), "specula {args:?}: {}", stderr(&o));
+    o
+}
 
 /// Parses a scene from text (paths relative to the working directory).
 pub fn scene(text: &str) -> Scene {
