@@ -163,6 +163,62 @@ impl Camera {
     }
 }
 
+/// The world point a pixel sees at a given depth, for per-pixel shading: the point of
+/// pixel `(px, py)` (pixel coordinates, centers at +0.5) whose clip-space `w` is `w` is
+/// `eye + w * (d0 + dx * px + dy * py)`.
+///
+/// Exact for `gluPerspective`: `w = -z_eye`, and the eye-space point at NDC `(x, y)` is
+/// `(x w / P00, y w / P11, -w)`. So a triangle's world position needs no interpolated plane
+/// of its own: the rasterizer's perspective-correct `w` (from the `1/w` plane) and the pixel
+/// fix it, and a segment of 8 pixels gets its positions with one division however many
+/// triangles it shows.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EyeRays {
+    /// The eye position.
+    pub eye: Vec3,
+    /// The ray direction (scaled to `w = 1`) at pixel coordinates `(0, 0)`.
+    pub d0: Vec3,
+    /// Its change per pixel to the right.
+    pub dx: Vec3,
+    /// Its change per pixel down.
+    pub dy: Vec3,
+}
+
+impl EyeRays {
+    /// The rays of `camera` over `viewport`.
+    #[must_use]
+    pub fn new(camera: &Camera, viewport: &Viewport) -> Self {
+        let inv_view = camera.view().inverse();
+        let p = camera.projection(viewport.aspect());
+        let right = inv_view.x_axis.truncate();
+        let up = inv_view.y_axis.truncate();
+        let back = inv_view.z_axis.truncate();
+        let (sx, sy) = (1.0 / p.x_axis.x, 1.0 / p.y_axis.y);
+        let (w, h) = (viewport.width as f32, viewport.height as f32);
+        // NDC x = 2 px / width - 1, y = 1 - 2 py / height.
+        Self {
+            eye: camera.eye,
+            d0: up * sy - right * sx - back,
+            dx: right * (2.0 * sx / w),
+            dy: up * (-2.0 * sy / h),
+        }
+    }
+
+    /// The direction (scaled to `w = 1`) through pixel coordinates `(px, py)`.
+    #[inline]
+    #[must_use]
+    pub fn direction(&self, px: f32, py: f32) -> Vec3 {
+        self.d0 + self.dx * px + self.dy * py
+    }
+
+    /// The world point at pixel coordinates `(px, py)` whose clip `w` is `w`.
+    #[inline]
+    #[must_use]
+    pub fn at(&self, px: f32, py: f32, w: f32) -> Vec3 {
+        self.eye + self.direction(px, py) * w
+    }
+}
+
 /// Maps normalized device coordinates to pixel coordinates of a `width x height` image:
 /// `x_px = (x_ndc + 1) / 2 * width`, `y_px = (1 - y_ndc) / 2 * height` (row 0 at the top),
 /// `depth = (z_ndc + 1) / 2` in `[0, 1]`.
@@ -206,6 +262,38 @@ mod tests {
             10.0,
         )
         .unwrap()
+    }
+
+    #[test]
+    fn eye_rays_find_the_world_point_of_a_pixel_and_its_w() {
+        let c = Camera::new(
+            Vec3::new(1.0, 2.0, 9.0),
+            Vec3::new(-0.5, 0.3, 0.0),
+            Vec3::new(0.1, 1.0, 0.0),
+            50.0,
+            0.5,
+            80.0,
+        )
+        .unwrap();
+        let vp = Viewport {
+            width: 640,
+            height: 360,
+        };
+        let rays = EyeRays::new(&c, &vp);
+        let vp_m = c.projection(vp.aspect()) * c.view();
+        for q in [
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(-3.0, 1.5, 2.0),
+            Vec3::new(2.5, -1.0, -20.0),
+        ] {
+            let clip = vp_m * q.extend(1.0);
+            let s = vp.to_screen(clip.truncate() / clip.w);
+            let back = rays.at(s.x, s.y, clip.w);
+            assert!(
+                (back - q).length() < 1e-4 * (1.0 + q.length()),
+                "{q} -> {back}"
+            );
+        }
     }
 
     #[test]

@@ -58,7 +58,7 @@
 //! let r = reflect(n, l);
 //! assert!((r - Vec3::new(-1.0, 1.0, 0.0).normalize()).length() < 1e-6);
 //! ```
-#![forbid(unsafe_code)]
+#![deny(unsafe_code)]
 #![warn(missing_docs)]
 
 pub mod bin;
@@ -79,6 +79,7 @@ pub mod render;
 pub mod scene;
 pub mod setup;
 pub mod shade;
+pub mod shade16;
 pub mod simd;
 pub mod vectors;
 pub mod vertex;

@@ -116,8 +116,10 @@ fn parse_pair<T: std::str::FromStr>(s: &str) -> Result<(T, T), String> {
 enum KernelArg {
     /// The scalar reference kernel.
     Scalar,
-    /// The 8-lane SIMD kernel.
+    /// The fastest SIMD kernel this CPU runs (16 lanes with AVX-512, else 8).
     Simd,
+    /// The 8-lane SIMD kernel, on every CPU.
+    Simd8,
 }
 
 #[derive(clap::Args)]
@@ -308,6 +310,7 @@ fn kernel_of(k: KernelArg) -> Kernel {
     match k {
         KernelArg::Scalar => Kernel::Scalar,
         KernelArg::Simd => Kernel::Simd,
+        KernelArg::Simd8 => Kernel::Simd8,
     }
 }
 
@@ -423,7 +426,7 @@ fn json_line(
         "pixels_shaded": frame.stats.pixels_shaded,
         "frames": times.len(),
         "threads": threads,
-        "kernel": match kernel { Kernel::Scalar => "scalar", Kernel::Simd => "simd" },
+        "kernel": kernel.name(),
         "ms_per_frame_median": median(&mut total),
         "ms_per_frame_min": if min.is_finite() { min } else { 0.0 },
         "stages_ms_median": {

@@ -20,6 +20,7 @@
 use glam::Vec3;
 
 use crate::bin::TILE_SIZE;
+use crate::camera::EyeRays;
 use crate::fixed::{FIXED_HALF, FIXED_ONE};
 use crate::setup::{LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, ShadeTri, VertexSource, map3};
 use crate::simd::{EdgeSteps, F32x8, LANES, Mask8, Vec3x8, depth_test8_masked, lanes_not_equal};
@@ -99,6 +100,18 @@ pub fn triangle(chunks: &[SetupChunk], id: u32) -> Option<(&SetupChunk, &RasterT
     Some((chunk, chunk.raster.get(local)?))
 }
 
+/// How many triangles ahead of the one being rasterized [`raster_tile`] touches, so that
+/// its set-up data is on the way from memory when its turn comes.
+const LOOKAHEAD: usize = 8;
+
+/// Reads two fields at both ends of a set-up triangle (76 bytes, often across two cache
+/// lines) for their side effect of loading them: a prefetch without `unsafe`.
+#[inline(always)]
+fn touch(tri: &RasterTri) {
+    std::hint::black_box(tri.x[0]);
+    std::hint::black_box(tri.top_left);
+}
+
 /// Rasterizes every triangle binned into this tile, chunk after chunk, in order.
 pub fn raster_tile(
     tile: &TileRectPx,
@@ -107,7 +120,11 @@ pub fn raster_tile(
     buf: &mut TileBuffers,
 ) {
     for (c, chunk) in chunks.iter().enumerate() {
-        for &local in chunk.bins.tile(tile_index) {
+        let list = chunk.bins.tile(tile_index);
+        for (k, &local) in list.iter().enumerate() {
+            if let Some(&ahead) = list.get(k + LOOKAHEAD) {
+                touch(&chunk.raster[ahead as usize]);
+            }
             let tri = &chunk.raster[local as usize];
             let id = triangle_id(c, local);
             if buf.coverage.is_some() {
@@ -410,6 +427,10 @@ pub struct SurfaceSource<'a> {
     pub vertices: VertexSource<'a>,
     /// Flat shading: front and back color per input triangle.
     pub faces: Option<(&'a [Vec3], &'a [Vec3])>,
+    /// Per-pixel shading: the camera's rays, from which a pixel's world position follows
+    /// from its `w` (the first attribute's planes are then not evaluated). `None` when the
+    /// attributes are colors (Gouraud).
+    pub rays: Option<EyeRays>,
 }
 
 impl SurfaceSource<'_> {
@@ -417,7 +438,12 @@ impl SurfaceSource<'_> {
     #[inline]
     #[must_use]
     pub fn shade_tri(&self, chunk: &SetupChunk, tri: &RasterTri) -> ShadeTri {
-        ShadeTri::new(tri, map3(tri.verts, |r| self.vertices.attributes(chunk, r)))
+        let with_a = self.rays.is_none();
+        ShadeTri::new(
+            tri,
+            map3(tri.verts, |r| self.vertices.attributes(chunk, r, with_a)),
+            with_a,
+        )
     }
 
     /// Flat shading: the color of the side of `tri` that is seen (`None` when the mode is not
@@ -541,14 +567,19 @@ pub fn resolve_segment(
         b: Vec3x8::ZERO,
         sides: [0; LANES],
     };
+    let mut inv_w = F32x8::ZERO;
     let mut remaining = mask;
     let mut first = true;
     while remaining != 0 {
         let id = ids[remaining.trailing_zeros() as usize];
         let lanes = !lanes_not_equal(ids, id);
         let (chunk, tri) = triangle(src.chunks, id)?;
-        let (a, b) = if src.faces.is_some() {
-            (Vec3x8::splat(src.face_color(tri)?), Vec3x8::ZERO)
+        let (a, b, iw) = if src.faces.is_some() {
+            (
+                Vec3x8::splat(src.face_color(tri)?),
+                Vec3x8::ZERO,
+                F32x8::ZERO,
+            )
         } else {
             let t = cache.get(src, id, chunk, tri);
             let dx = F32x8::splat(px - t.origin.x) + iota;
@@ -559,34 +590,41 @@ pub fn resolve_segment(
                     dy.mul_add(F32x8::splat(p[2]), F32x8::splat(p[0])),
                 )
             };
-            let w = F32x8::ONE / plane(&t.inv_w);
-            let v = |c: usize| plane(&t.attr[c]) * w;
-            (
-                Vec3x8 {
-                    x: v(0),
-                    y: v(1),
-                    z: v(2),
-                },
-                Vec3x8 {
-                    x: v(3),
-                    y: v(4),
-                    z: v(5),
-                },
-            )
+            let iw = plane(&t.inv_w);
+            let planes3 = |c: usize| Vec3x8 {
+                x: plane(&t.attr[c]),
+                y: plane(&t.attr[c + 1]),
+                z: plane(&t.attr[c + 2]),
+            };
+            if src.rays.is_some() {
+                // The normal is normalized by the kernel, so its scale `w` is left out; the
+                // position follows from `w` below, once per segment.
+                (Vec3x8::ZERO, planes3(3), iw)
+            } else {
+                let w = F32x8::ONE / iw;
+                (planes3(0) * w, planes3(3) * w, iw)
+            }
         };
         // The first triangle fills every lane (covered or not), the others only theirs.
         if first {
             seg.a = a;
             seg.b = b;
+            inv_w = iw;
             seg.sides = [tri.side; LANES];
         } else {
             let m = Mask8::from_bits(lanes);
             seg.a = m.select3(a, seg.a);
             seg.b = m.select3(b, seg.b);
+            inv_w = m.select(iw, inv_w);
             seg.sides = m.select_u32(tri.side, seg.sides);
         }
         first = false;
         remaining &= !lanes;
+    }
+    if let (Some(rays), None) = (&src.rays, src.faces) {
+        let row = rays.d0 + rays.dy * py + rays.dx * px;
+        let dir = Vec3x8::splat(rays.dx).mul_add(iota, Vec3x8::splat(row));
+        seg.a = dir.mul_add(F32x8::ONE / inv_w, Vec3x8::splat(rays.eye));
     }
     Some(seg)
 }

@@ -17,15 +17,15 @@ use glam::{Mat4, Vec3};
 use rayon::prelude::*;
 
 use crate::bin::{TILE_SIZE, TileGrid};
-use crate::camera::Viewport;
+use crate::camera::{EyeRays, Viewport};
 use crate::clip::GuardBand;
 use crate::fixed::MAX_COORD;
 use crate::framebuffer::{TiledImage, pack, quantize_rgb, unpack};
 use crate::lighting::Facing;
 use crate::mesh::Mesh;
 use crate::raster::{
-    PlaneCache, SurfaceSource, TILE_PIXELS, TileBuffers, TileRectPx, raster_tile, resolve_segment,
-    triangle,
+    PlaneCache, Segment, SurfaceSource, TILE_PIXELS, TileBuffers, TileRectPx, raster_tile,
+    resolve_segment, triangle,
 };
 use crate::scene::{Scene, ShadingMode};
 use crate::setup::{
@@ -117,6 +117,8 @@ pub struct Prepared {
     pub triangle_starts: Vec<usize>,
     /// Projection * view.
     pub view_projection: Mat4,
+    /// The camera's rays through the pixels (per-pixel shading finds positions with them).
+    pub rays: EyeRays,
     /// Each object's mesh (shared with the scene).
     pub meshes: Vec<Arc<Mesh>>,
     /// Whether each object's transform mirrors (negative determinant).
@@ -218,8 +220,13 @@ impl Prepared {
         // The input triangle's world vertices.
         let (p, n) = match self.mode {
             ShadingMode::Phong => {
-                let (p, n) = self.source().shade_tri(chunk, tri).attributes_at(px, py);
-                (p, n.normalize_or_zero())
+                // The position as the render finds it (see `EyeRays`).
+                let planes = self.source().shade_tri(chunk, tri);
+                let (_, n) = planes.attributes_at(px, py);
+                (
+                    self.rays.at(px, py, planes.w_at(px, py)),
+                    n.normalize_or_zero(),
+                )
             }
             ShadingMode::Gouraud | ShadingMode::Flat => {
                 let ndc = Vec3::new(
@@ -295,6 +302,7 @@ impl Prepared {
                 .face_colors
                 .as_ref()
                 .map(|(f, b)| (f.as_slice(), b.as_slice())),
+            rays: (self.mode == ShadingMode::Phong).then_some(self.rays),
         }
     }
 
@@ -331,29 +339,47 @@ impl Prepared {
         let src = self.source();
         cache.clear();
         let mut shaded = 0u64;
-        // Segment by segment: resolve, shade, write (background where nothing was drawn).
+        // Two segments at a time: resolve, shade (together on 16 lanes where the kernel can),
+        // write (background where nothing was drawn).
+        let write = |out: &mut [u32], seg: &Segment, c: [u32; LANES]| {
+            for (lane, (px, c)) in out.iter_mut().zip(c).enumerate() {
+                *px = if seg.mask & (1 << lane) != 0 {
+                    c
+                } else {
+                    self.background
+                };
+            }
+            u64::from(seg.mask.count_ones())
+        };
+        let shade_one = |seg: &Segment| match self.mode {
+            ShadingMode::Phong => self.shade.shade_segment(kernel, seg),
+            ShadingMode::Gouraud | ShadingMode::Flat => self.shade.color_segment(kernel, seg),
+        };
         for (y, row) in rgb.chunks_exact_mut(TILE_SIZE).enumerate() {
             let (inside, outside) = row.split_at_mut(if y < rect.h { rect.w } else { 0 });
             outside.fill(self.background);
-            for (x, out) in (0..).step_by(LANES).zip(inside.chunks_mut(LANES)) {
-                let Some(seg) = resolve_segment(&rect, buffers, &src, cache, x, y) else {
-                    out.fill(self.background);
-                    continue;
+            for (x, pair) in (0..).step_by(2 * LANES).zip(inside.chunks_mut(2 * LANES)) {
+                let (first, second) = pair.split_at_mut(LANES.min(pair.len()));
+                let a = resolve_segment(&rect, buffers, &src, cache, x, y);
+                let b = if second.is_empty() {
+                    None
+                } else {
+                    resolve_segment(&rect, buffers, &src, cache, x + LANES, y)
                 };
-                let c = match self.mode {
-                    ShadingMode::Phong => self.shade.shade_segment(kernel, &seg),
-                    ShadingMode::Gouraud | ShadingMode::Flat => {
-                        self.shade.color_segment(kernel, &seg)
+                match (a, b) {
+                    (Some(a), Some(b)) if self.mode == ShadingMode::Phong => {
+                        let [ca, cb] = self.shade.shade_pair(kernel, &a, &b);
+                        shaded += write(first, &a, ca) + write(second, &b, cb);
                     }
-                };
-                for (lane, (px, c)) in out.iter_mut().zip(c).enumerate() {
-                    *px = if seg.mask & (1 << lane) != 0 {
-                        c
-                    } else {
-                        self.background
-                    };
+                    (a, b) => {
+                        for (out, seg) in [(first, a), (second, b)] {
+                            match seg {
+                                Some(seg) => shaded += write(out, &seg, shade_one(&seg)),
+                                None => out.fill(self.background),
+                            }
+                        }
+                    }
                 }
-                shaded += u64::from(seg.mask.count_ones());
             }
         }
         shaded
@@ -391,6 +417,7 @@ fn prepare_into(
         background: pack(quantize_rgb(scene.image.background, scene.image.srgb)),
         triangle_starts: stage.triangle_starts,
         view_projection: stage.view_projection,
+        rays: stage.rays,
         meshes: scene.objects.iter().map(|o| Arc::clone(&o.mesh)).collect(),
         mirror: scene
             .objects
@@ -421,6 +448,8 @@ pub struct VertexStage {
     pub triangle_starts: Vec<usize>,
     /// Projection * view.
     pub view_projection: Mat4,
+    /// The camera's rays through the pixels.
+    pub rays: EyeRays,
 }
 
 /// Transforms and projects every vertex, and lights vertices (Gouraud) or faces (flat).
@@ -503,6 +532,7 @@ pub fn vertex_stage_into(scene: &Scene, kernel: Kernel, mut vertices: Vertices) 
         shade,
         triangle_starts: tri_starts,
         view_projection,
+        rays: EyeRays::new(&scene.camera, &viewport),
     }
 }
 

@@ -392,19 +392,22 @@ impl VertexSource<'_> {
     /// The attributes of a vertex reference of a triangle of `chunk`.
     #[inline]
     #[must_use]
-    pub fn attributes(&self, chunk: &SetupChunk, r: u32) -> VertexAttributes {
+    ///
+    /// Without `with_a` the first attribute is left zero and not read (per-pixel shading
+    /// finds positions from the camera's rays instead: [`crate::camera::EyeRays`]).
+    pub fn attributes(&self, chunk: &SetupChunk, r: u32, with_a: bool) -> VertexAttributes {
         if r & EXTRA_VERTEX != 0 {
             let e = chunk.extra[(r & !EXTRA_VERTEX) as usize];
             VertexAttributes {
                 inv_w: e.inv_w,
-                a: e.a,
+                a: if with_a { e.a } else { Vec3::ZERO },
                 b: e.b,
             }
         } else {
             let i = r as usize;
             VertexAttributes {
                 inv_w: self.vertices.screen[i].inv_w,
-                a: self.a[i],
+                a: if with_a { self.a[i] } else { Vec3::ZERO },
                 b: self.b[i],
             }
         }
@@ -426,13 +429,17 @@ impl ShadeTri {
     /// Sets up the planes of triangle `tri` whose vertices (in `tri`'s order) carry `v`.
     #[inline]
     #[must_use]
-    pub fn new(tri: &RasterTri, v: [VertexAttributes; 3]) -> Self {
+    ///
+    /// Without `with_a` the planes of the first attribute are left zero.
+    pub fn new(tri: &RasterTri, v: [VertexAttributes; 3], with_a: bool) -> Self {
         let s = map3([0, 1, 2], |i| pixels(tri.x[i], tri.y[i]));
         let g = barycentric_gradients(s);
         let iw = map3(v, |q| q.inv_w);
         let mut attr = [[0.0f32; 3]; 6];
         for c in 0..3 {
-            attr[c] = plane([v[0].a[c] * iw[0], v[1].a[c] * iw[1], v[2].a[c] * iw[2]], g);
+            if with_a {
+                attr[c] = plane([v[0].a[c] * iw[0], v[1].a[c] * iw[1], v[2].a[c] * iw[2]], g);
+            }
             attr[c + 3] = plane([v[0].b[c] * iw[0], v[1].b[c] * iw[1], v[2].b[c] * iw[2]], g);
         }
         Self {
@@ -447,10 +454,22 @@ impl ShadeTri {
     #[inline]
     #[must_use]
     pub fn attributes_at(&self, x: f32, y: f32) -> (Vec3, Vec3) {
-        let (dx, dy) = (x - self.origin.x, y - self.origin.y);
-        let plane = |p: &[f32; 3]| p[0] + p[1] * dx + p[2] * dy;
-        let w = 1.0 / plane(&self.inv_w);
-        let a = self.attr.map(|p| plane(&p) * w);
+        let w = self.w_at(x, y);
+        let a = self.attr.map(|p| self.plane_at(&p, x, y) * w);
         (Vec3::new(a[0], a[1], a[2]), Vec3::new(a[3], a[4], a[5]))
+    }
+
+    /// The perspective-correct clip `w` at pixel center `(x, y)`: `1 / plane(1/w)`.
+    #[inline]
+    #[must_use]
+    pub fn w_at(&self, x: f32, y: f32) -> f32 {
+        1.0 / self.plane_at(&self.inv_w, x, y)
+    }
+
+    /// A plane of this triangle at `(x, y)`.
+    #[inline]
+    fn plane_at(&self, p: &[f32; 3], x: f32, y: f32) -> f32 {
+        let (dx, dy) = (x - self.origin.x, y - self.origin.y);
+        p[0] + p[1] * dx + p[2] * dy
     }
 }

@@ -17,6 +17,7 @@ use crate::lighting::{
     Facing, Light, LightSource, Lighting, Material, MaterialPair, SpecularModel,
 };
 use crate::raster::Segment;
+use crate::shade16::Avx512;
 use crate::simd::{F32x8, LANES, Mask8, Power, Vec3x8, pack_rgba8};
 
 /// Lights the SIMD kernel evaluates phase by phase (see `Lighting8::shade`).
@@ -27,9 +28,25 @@ const LIGHT_GROUP: usize = 4;
 pub enum Kernel {
     /// One point at a time through the reference `shade` (f32, `powf`).
     Scalar,
-    /// Eight points per step in structure of arrays (`wide` f32x8).
+    /// The fastest SIMD kernel this CPU runs: 16 points per step with AVX-512
+    /// ([`crate::shade16`]) where two segments see one side and the CPU has it, else
+    /// [`Kernel::Simd8`].
     #[default]
     Simd,
+    /// Eight points per step in structure of arrays (`wide` f32x8), on every CPU.
+    Simd8,
+}
+
+impl Kernel {
+    /// The name the command line and the JSON report use.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Kernel::Scalar => "scalar",
+            Kernel::Simd => "simd",
+            Kernel::Simd8 => "simd8",
+        }
+    }
 }
 
 /// The material a side is lit with, resolved once: for a two-sided back face the back
@@ -286,34 +303,34 @@ struct Surface {
 
 /// The per-light products of one side's material with one light's colors.
 #[derive(Clone, Copy, Debug)]
-struct LightProducts {
+pub(crate) struct LightProducts {
     /// `kd * Ld`.
-    diffuse: Vec3,
+    pub(crate) diffuse: Vec3,
     /// `ks * Ls`.
-    specular: Vec3,
+    pub(crate) specular: Vec3,
     /// `ka * La` (added per light only when ambient is attenuated).
-    ambient: Vec3,
+    pub(crate) ambient: Vec3,
 }
 
 /// A light as the one-side kernel reads it: plain scalars, broadcast where they are used.
 #[derive(Clone, Copy, Debug)]
-struct PlainLight {
+pub(crate) struct PlainLight {
     /// Position (point light) or unit direction toward the light (directional).
-    at: Vec3,
-    point: bool,
+    pub(crate) at: Vec3,
+    pub(crate) point: bool,
     /// `(a, b, c)`, or `None` when the attenuation is identically 1.
-    attenuation: Option<[f32; 3]>,
+    pub(crate) attenuation: Option<[f32; 3]>,
 }
 
 /// What a side contributes that does not depend on the point, folded once.
 #[derive(Clone, Copy, Debug)]
-struct SideTerms {
+pub(crate) struct SideTerms {
     /// `ke + ka * (global ambient + every unattenuated light ambient)`.
-    base: Vec3,
+    pub(crate) base: Vec3,
     /// Two-sided back face: the normal is flipped.
-    flip: bool,
+    pub(crate) flip: bool,
     /// The specular power, planned for the side's shininess.
-    power: Power,
+    pub(crate) power: Power,
 }
 
 /// The kernel for the common case, 8 lanes that see the same side of the same object under
@@ -329,15 +346,15 @@ struct SideTerms {
 /// without forming `l`, `h` or `r` as vectors. The algebra is exact; only roundings differ
 /// from [`Lighting8::shade`], and both are held to the scalar reference by the same tests.
 #[derive(Clone, Debug)]
-struct OneSide {
-    lights: Vec<PlainLight>,
+pub(crate) struct OneSide {
+    pub(crate) lights: Vec<PlainLight>,
     /// Per side id.
-    sides: Vec<SideTerms>,
-    eye: Vec3,
-    backward: Vec3,
-    local_viewer: bool,
-    blinn: bool,
-    attenuate_ambient: bool,
+    pub(crate) sides: Vec<SideTerms>,
+    pub(crate) eye: Vec3,
+    pub(crate) backward: Vec3,
+    pub(crate) local_viewer: bool,
+    pub(crate) blinn: bool,
+    pub(crate) attenuate_ambient: bool,
 }
 
 impl OneSide {
@@ -486,6 +503,16 @@ impl OneSide {
     }
 }
 
+/// Quantizes 8 colors in `[0, 1]` to packed pixels, through the sRGB curve when `srgb`.
+#[inline(always)]
+pub(crate) fn quantize8(c: Vec3x8, srgb: bool) -> [u32; LANES] {
+    if srgb {
+        pack_rgba8(srgb_encode8(c.x), srgb_encode8(c.y), srgb_encode8(c.z))
+    } else {
+        pack_rgba8(c.x, c.y, c.z)
+    }
+}
+
 /// sRGB transfer function of 8 lanes in `[0, 1]`.
 #[inline(always)]
 fn srgb_encode8(c: F32x8) -> F32x8 {
@@ -511,6 +538,8 @@ pub struct ShadeContext {
     lighting8: Lighting8,
     /// The one-side kernel, when the lighting has no spot light.
     one_side: Option<OneSide>,
+    /// The CPU's AVX-512, for [`Kernel::Simd`] on segment pairs.
+    avx512: Option<Avx512>,
 }
 
 impl ShadeContext {
@@ -542,6 +571,7 @@ impl ShadeContext {
             .collect();
         Self {
             one_side: OneSide::new(&lighting, &sides),
+            avx512: Avx512::detect(),
             products,
             lighting8: Lighting8::new(&lighting),
             sides8: sides.iter().map(Material8::splat).collect(),
@@ -619,7 +649,7 @@ impl ShadeContext {
             Kernel::Scalar => (0..len)
                 .map(|k| self.color_scalar(p[k], n[k], side[k]))
                 .collect(),
-            Kernel::Simd => {
+            Kernel::Simd | Kernel::Simd8 => {
                 let mut out = Vec::with_capacity(len);
                 for start in (0..len).step_by(LANES) {
                     // Lanes past the end repeat the last point; their results are dropped.
@@ -640,11 +670,7 @@ impl ShadeContext {
     /// Quantizes 8 colors in `[0, 1]` to packed pixels.
     #[inline(always)]
     fn quantize8(&self, c: Vec3x8) -> [u32; LANES] {
-        if self.srgb {
-            pack_rgba8(srgb_encode8(c.x), srgb_encode8(c.y), srgb_encode8(c.z))
-        } else {
-            pack_rgba8(c.x, c.y, c.z)
-        }
+        quantize8(c, self.srgb)
     }
 
     /// Shades a segment per pixel (world position in `a`, normal in `b`) to RGB bytes.
@@ -656,7 +682,7 @@ impl ShadeContext {
                 let c = self.color_scalar(seg.a.lane(i), seg.b.lane(i), seg.sides[i]);
                 pack(quantize_rgb(c, self.srgb))
             }),
-            Kernel::Simd => self.quantize8(self.colors8(seg.a, seg.b, &seg.sides)),
+            Kernel::Simd | Kernel::Simd8 => self.quantize8(self.colors8(seg.a, seg.b, &seg.sides)),
         }
     }
 
@@ -682,6 +708,39 @@ impl ShadeContext {
             .shade(p, n, self.material8(sides, &mut scratch), products)
     }
 
+    /// Whether [`Kernel::Simd`] shades segment pairs on 16 lanes on this CPU (AVX-512).
+    #[must_use]
+    pub fn has_avx512(&self) -> bool {
+        self.avx512.is_some()
+    }
+
+    /// Shades two segments like [`ShadeContext::shade_segment`]. With [`Kernel::Simd`], on a
+    /// CPU with AVX-512, when all 16 lanes see one side under spot-free lights and an integer
+    /// shininess, they run through the 16-lane kernel together.
+    #[inline(always)]
+    #[must_use]
+    pub fn shade_pair(&self, kernel: Kernel, a: &Segment, b: &Segment) -> [[u32; LANES]; 2] {
+        if let Some(c) = self.shade16(kernel, a, b) {
+            return c;
+        }
+        [self.shade_segment(kernel, a), self.shade_segment(kernel, b)]
+    }
+
+    /// The 16-lane kernel's pixels of two segments, when it applies.
+    #[inline(always)]
+    fn shade16(&self, kernel: Kernel, a: &Segment, b: &Segment) -> Option<[[u32; LANES]; 2]> {
+        let (Kernel::Simd, Some(isa), Some(one)) = (kernel, self.avx512, &self.one_side) else {
+            return None;
+        };
+        let side = a.sides[0];
+        if b.sides[0] != side {
+            return None;
+        }
+        let (products, _) = (self.products(&a.sides)?, self.products(&b.sides)?);
+        one.sides.get(side as usize)?.power.integer()?;
+        Some(isa.shade(one, [a, b], side as usize, products, self.srgb))
+    }
+
     /// Shades segments per pixel like [`ShadeContext::shade_segment`]; `out` gets one entry
     /// per segment.
     pub fn shade_segments(&self, kernel: Kernel, segs: &[Segment], out: &mut [[u32; LANES]]) {
@@ -696,7 +755,7 @@ impl ShadeContext {
     pub fn color_segment(&self, kernel: Kernel, seg: &Segment) -> [u32; LANES] {
         match kernel {
             Kernel::Scalar => std::array::from_fn(|i| pack(quantize_rgb(seg.a.lane(i), self.srgb))),
-            Kernel::Simd => self.quantize8(Vec3x8 {
+            Kernel::Simd | Kernel::Simd8 => self.quantize8(Vec3x8 {
                 x: seg.a.x.saturate(),
                 y: seg.a.y.saturate(),
                 z: seg.a.z.saturate(),

@@ -39,6 +39,22 @@ pub struct F32x8(f32x8);
 pub struct Mask8(f32x8);
 
 impl F32x8 {
+    /// The lanes as an AVX register (a move on AVX builds, through memory on SSE builds).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    #[must_use]
+    pub fn to_m256(self) -> std::arch::x86_64::__m256 {
+        wide::bytemuck::cast(self.0)
+    }
+
+    /// The lanes of an AVX register.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    #[must_use]
+    pub fn from_m256(v: std::arch::x86_64::__m256) -> Self {
+        Self(wide::bytemuck::cast(v))
+    }
+
     /// All lanes zero.
     pub const ZERO: Self = Self(f32x8::ZERO);
     /// All lanes one.
@@ -289,6 +305,18 @@ impl Power {
             _ => 0.0,
         };
         Self { exp, int, floor }
+    }
+
+    /// The exponent when it is evaluated by repeated squaring (`Some(0)` for `e = 0`).
+    #[must_use]
+    pub fn integer(&self) -> Option<u32> {
+        self.int
+    }
+
+    /// The floor bases are raised to before repeated squaring.
+    #[must_use]
+    pub fn floor(&self) -> f32 {
+        self.floor
     }
 
     /// `x^exp` on every lane.

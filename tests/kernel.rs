@@ -188,35 +188,104 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(600))]
+
+    /// The 16-lane kernel (two segments on one side, no spot lights, integer shininess) within
+    /// one 8-bit level of the reference on every lane. Off AVX-512 machines `shade_pair` runs
+    /// the 8-lane kernel twice, which this checks the same way.
+    #[test]
+    fn sixteen_lane_kernel_matches_the_scalar_reference(
+        model in model(),
+        lights in prop::collection::vec(light().prop_map(|l| Light { spot: None, ..l }), 0..10),
+        front in material(),
+        back in material(),
+        shininess in 0u32..=300,
+        srgb in any::<bool>(),
+        points in prop::collection::vec(vector(3.0), 2 * LANES),
+        normals in prop::collection::vec(vector(1.0), 2 * LANES),
+        side in 0u32..2,
+        eye in vector(8.0),
+    ) {
+        let (mut front, mut back) = (front, back);
+        front.shininess = shininess as f32;
+        back.shininess = (shininess / 3) as f32;
+        let lighting = Lighting {
+            model,
+            lights,
+            viewer: Viewer { eye, backward: Vec3::new(0.3, -0.2, 0.9).normalize() },
+        };
+        let ctx = ShadeContext::new(lighting, vec![MaterialPair { front, back }], srgb);
+        let seg = |k: usize| Segment {
+            mask: 0xff,
+            a: Vec3x8::from_vecs(std::array::from_fn(|i| points[k * LANES + i])),
+            b: Vec3x8::from_vecs(std::array::from_fn(|i| normals[k * LANES + i])),
+            sides: [side; LANES],
+        };
+        let (a, b) = (seg(0), seg(1));
+        let simd = ctx.shade_pair(Kernel::Simd, &a, &b);
+        let scalar = [ctx.shade_segment(Kernel::Scalar, &a), ctx.shade_segment(Kernel::Scalar, &b)];
+        for k in 0..2 {
+            for i in 0..LANES {
+                let (x, y) = (specula::framebuffer::unpack(simd[k][i]), specula::framebuffer::unpack(scalar[k][i]));
+                prop_assert!(common::channel_diff(x, y) <= 1, "segment {k} lane {i}: simd {x:?} scalar {y:?}");
+            }
+        }
+    }
+}
+
+/// On this project's benchmark machine (AVX-512) the pair path is the 16-lane kernel: if
+/// detection broke, the proptest above would quietly test the 8-lane kernel twice.
+#[test]
+fn avx512_is_detected_where_the_cpu_has_it() {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let cpu =
+            std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx512dq");
+        let lighting = Lighting {
+            model: LightModel::default(),
+            lights: Vec::new(),
+            viewer: Viewer {
+                eye: Vec3::Z,
+                backward: Vec3::Z,
+            },
+        };
+        let ctx = ShadeContext::new(lighting, vec![MaterialPair::default()], false);
+        assert_eq!(ctx.has_avx512(), cpu);
+    }
+}
+
 #[test]
 fn every_example_renders_and_simd_matches_scalar_on_the_whole_image() {
     let scenes = common::example_scenes();
     assert!(!scenes.is_empty());
     for path in scenes {
         let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
-        let simd = common::render_with(&scene, Kernel::Simd, false)
-            .image
-            .to_framebuffer();
         let scalar = common::render_with(&scene, Kernel::Scalar, false)
             .image
             .to_framebuffer();
-        let (mut off_by_two, mut worst) = (0usize, 0u8);
-        for (a, b) in simd.pixels().iter().zip(scalar.pixels()) {
-            let d = a.abs_diff(*b);
-            worst = worst.max(d);
-            off_by_two += usize::from(d == 2);
+        for kernel in [Kernel::Simd, Kernel::Simd8] {
+            let simd = common::render_with(&scene, kernel, false)
+                .image
+                .to_framebuffer();
+            let (mut off_by_two, mut worst) = (0usize, 0u8);
+            for (a, b) in simd.pixels().iter().zip(scalar.pixels()) {
+                let d = a.abs_diff(*b);
+                worst = worst.max(d);
+                off_by_two += usize::from(d == 2);
+            }
+            let pixels = simd.width() * simd.height();
+            assert!(
+                worst <= 2,
+                "{} ({kernel:?}): a channel differs by {worst}",
+                path.display()
+            );
+            assert!(
+                off_by_two * 1000 <= pixels,
+                "{} ({kernel:?}): {off_by_two} channels off by 2",
+                path.display()
+            );
         }
-        let pixels = simd.width() * simd.height();
-        assert!(
-            worst <= 2,
-            "{}: a channel differs by {worst}",
-            path.display()
-        );
-        assert!(
-            off_by_two * 1000 <= pixels,
-            "{}: {off_by_two} channels off by 2",
-            path.display()
-        );
     }
 }
 
