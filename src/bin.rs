@@ -167,7 +167,10 @@ impl Bins {
     }
 }
 
-const _: () = assert!(TILE_SIZE.is_multiple_of(8), "tiles hold whole 8-pixel SIMD rows");
+const _: () = assert!(
+    TILE_SIZE.is_multiple_of(8),
+    "tiles hold whole 8-pixel SIMD rows"
+);
 const _: () = assert!(
     TILE_SIZE * TILE_SIZE <= u16::MAX as usize + 1,
     "pixel index fits u16"

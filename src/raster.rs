@@ -100,16 +100,32 @@ pub fn triangle(chunks: &[SetupChunk], id: u32) -> Option<(&SetupChunk, &RasterT
     Some((chunk, chunk.raster.get(local)?))
 }
 
-/// How many triangles ahead of the one being rasterized [`raster_tile`] touches, so that
-/// its set-up data is on the way from memory when its turn comes.
-const LOOKAHEAD: usize = 8;
+/// How many binned triangles ahead of the one being rasterized [`raster_tile`] prefetches:
+/// on the 1M-triangle frame the set-up triangles come from beyond L2, and this cut the
+/// rasterization time by 17% (BENCHMARKS.md).
+const PREFETCH_AHEAD: usize = 16;
 
-/// Reads two fields at both ends of a set-up triangle (76 bytes, often across two cache
-/// lines) for their side effect of loading them: a prefetch without `unsafe`.
+/// Asks the CPU to bring the cache lines of `*r` (its first 128 bytes) toward L1, without
+/// waiting for them.
 #[inline(always)]
-fn touch(tri: &RasterTri) {
-    std::hint::black_box(tri.x[0]);
-    std::hint::black_box(tri.top_left);
+fn prefetch<T>(r: &T) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let p = std::ptr::from_ref(r).cast::<i8>();
+        #[allow(unsafe_code)]
+        // SAFETY: a prefetch is only a hint: it never faults, reads no value into the
+        // program and writes no memory, whatever the address; `p` comes from a live
+        // reference and `wrapping_add` forms the second address without UB.
+        unsafe {
+            _mm_prefetch::<_MM_HINT_T0>(p);
+            if size_of::<T>() > 64 {
+                _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(64));
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = r;
 }
 
 /// Rasterizes every triangle binned into this tile, chunk after chunk, in order.
@@ -122,8 +138,8 @@ pub fn raster_tile(
     for (c, chunk) in chunks.iter().enumerate() {
         let list = chunk.bins.tile(tile_index);
         for (k, &local) in list.iter().enumerate() {
-            if let Some(&ahead) = list.get(k + LOOKAHEAD) {
-                touch(&chunk.raster[ahead as usize]);
+            if let Some(&ahead) = list.get(k + PREFETCH_AHEAD) {
+                prefetch(&chunk.raster[ahead as usize]);
             }
             let tri = &chunk.raster[local as usize];
             let id = triangle_id(c, local);
@@ -632,6 +648,31 @@ pub fn resolve_segment(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Prefetching changes nothing, even for the last element of an allocation, whose second
+    /// prefetched line lies past its end.
+    #[test]
+    fn prefetch_is_only_a_hint() {
+        let tris = vec![
+            RasterTri {
+                x: [1, 2, 3],
+                y: [4, 5, 6],
+                z: [0.5; 3],
+                bbox: [0; 4],
+                verts: [7, 8, 9],
+                face: 10,
+                side: 11,
+                top_left: 5,
+            };
+            3
+        ];
+        let copy = tris.clone();
+        for t in &tris {
+            prefetch(t);
+        }
+        prefetch(&tris[2].top_left);
+        assert_eq!(tris, copy);
+    }
 
     /// The i32 edges of the block path are the i64 edges of the span path, at every pixel a
     /// block can evaluate, for triangles up to the block extent anywhere in a large image.

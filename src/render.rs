@@ -342,6 +342,10 @@ impl Prepared {
         // Two segments at a time: resolve, shade (together on 16 lanes where the kernel can),
         // write (background where nothing was drawn).
         let write = |out: &mut [u32], seg: &Segment, c: [u32; LANES]| {
+            if seg.mask == 0xff && out.len() == LANES {
+                out.copy_from_slice(&c);
+                return LANES as u64;
+            }
             for (lane, (px, c)) in out.iter_mut().zip(c).enumerate() {
                 *px = if seg.mask & (1 << lane) != 0 {
                     c
