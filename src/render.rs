@@ -4,13 +4,16 @@
 //! Contract: [`render`] runs on the current rayon pool (the caller picks the thread count
 //! with `ThreadPool::install`); every parallel split is by fixed-size work items (vertex
 //! chunks, triangle chunks, tiles) whose results are combined in a fixed order, so the image
-//! is bit-identical for any number of threads. Tiles own disjoint pixels: each tile renders
-//! into its own buffers and the results are copied into the framebuffer afterwards; no locks,
-//! no unsafe.
+//! is bit-identical for any number of threads. Tiles own disjoint pixels: each tile is
+//! rasterized into its thread's tile buffers and shaded into its own part of the framebuffer
+//! (a `&mut` slice handed to one rayon task); no locks, no unsafe. Tiles are started in
+//! order of estimated work, largest first, so that the frame does not end waiting for one
+//! thread's last expensive tile.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
+use std::cell::RefCell;
 use std::sync::Arc;
 
 use glam::{Mat4, Vec3};
@@ -304,6 +307,16 @@ impl Prepared {
                 .map(|(f, b)| (f.as_slice(), b.as_slice())),
             rays: (self.mode == ShadingMode::Phong).then_some(self.rays),
         }
+    }
+
+    /// An estimate of the work of tile `t`, in arbitrary units: its binned triangles and its
+    /// pixels, weighted by their costs on the benchmark frames (about 40 ns per triangle and
+    /// 10 ns per pixel, one thread).
+    #[must_use]
+    pub fn tile_work(&self, t: usize) -> u64 {
+        let triangles: usize = self.chunks.iter().map(|c| c.bins.tile(t).len()).sum();
+        let r = self.tile_rect(t);
+        4 * triangles as u64 + (r.w * r.h) as u64
     }
 
     /// The pixel rectangle of tile `t`.
@@ -664,6 +677,12 @@ impl Renderer {
     }
 }
 
+thread_local! {
+    /// Each thread's tile buffers and plane cache, made on its first tile and kept: a
+    /// thread renders many tiles, of this frame and the next.
+    static SCRATCH: RefCell<Option<(TileBuffers, PlaneCache)>> = const { RefCell::new(None) };
+}
+
 /// The per-tile stages and the frame's statistics.
 fn render_tiles(
     prepared: &Prepared,
@@ -677,31 +696,62 @@ fn render_tiles(
     let mut image = image
         .filter(|i| *i.grid() == grid)
         .unwrap_or_else(|| TiledImage::new(grid));
-    let tiles: Vec<TileStats> = image
+    // Most work first (longest processing time first), so that the last tiles to finish are
+    // cheap ones: sorted by estimated work, then dealt alternately to the two halves that
+    // rayon's first split gives the two threads, each of which runs its half from the front
+    // (thieves take from the back). The order changes only who renders a tile, never its
+    // pixels.
+    let mut order: Vec<(usize, &mut [u32])> = image
         .data_mut()
-        .par_chunks_exact_mut(TILE_PIXELS)
+        .chunks_exact_mut(TILE_PIXELS)
         .enumerate()
-        .map_init(
-            || (TileBuffers::new(options.count_coverage), PlaneCache::new()),
-            |(buffers, cache), (t, rgb)| {
+        .collect();
+    order.sort_by_key(|&(t, _)| std::cmp::Reverse(prepared.tile_work(t)));
+    let (mut front, mut back) = (Vec::new(), Vec::new());
+    for (k, tile) in order.into_iter().enumerate() {
+        if k % 2 == 0 {
+            front.push(tile);
+        } else {
+            back.push(tile);
+        }
+    }
+    front.append(&mut back);
+    let done: Vec<(usize, TileStats)> = front
+        .into_par_iter()
+        .with_max_len(1)
+        .map(|(t, rgb)| {
+            let stats = SCRATCH.with_borrow_mut(|scratch| {
+                let (buffers, cache) = match scratch {
+                    Some((b, c)) if b.coverage.is_some() == options.count_coverage => (b, c),
+                    _ => {
+                        let fresh = (TileBuffers::new(options.count_coverage), PlaneCache::new());
+                        let (b, c) = scratch.insert(fresh);
+                        (b, c)
+                    }
+                };
                 let s = Instant::now();
                 prepared.raster(t, buffers);
                 let raster = s.elapsed();
                 let s = Instant::now();
                 let shaded = prepared.shade_with(t, buffers, options.kernel, rgb, cache);
                 let shade = s.elapsed();
-                if let Some(p) = options.progress {
-                    p.fetch_add(1, Ordering::Relaxed);
-                }
                 TileStats {
                     shaded,
                     raster,
                     shade,
                     coverage: buffers.coverage.clone(),
                 }
-            },
-        )
+            });
+            if let Some(p) = options.progress {
+                p.fetch_add(1, Ordering::Relaxed);
+            }
+            (t, stats)
+        })
         .collect();
+    let mut tiles: Vec<Option<TileStats>> = (0..grid.len()).map(|_| None).collect();
+    for (t, stats) in done {
+        tiles[t] = Some(stats);
+    }
     times.tiles = t.elapsed();
 
     let t = Instant::now();
@@ -709,6 +759,9 @@ fn render_tiles(
     let mut coverage = options.count_coverage.then(|| vec![0u16; w * grid.height]);
     let mut pixels_shaded = 0;
     for (i, tile) in tiles.iter().enumerate() {
+        let Some(tile) = tile else {
+            continue;
+        };
         pixels_shaded += tile.shaded;
         times.raster += tile.raster;
         times.shade += tile.shade;

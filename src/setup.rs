@@ -390,11 +390,11 @@ pub struct VertexAttributes {
 
 impl VertexSource<'_> {
     /// The attributes of a vertex reference of a triangle of `chunk`.
-    #[inline]
-    #[must_use]
     ///
     /// Without `with_a` the first attribute is left zero and not read (per-pixel shading
     /// finds positions from the camera's rays instead: [`crate::camera::EyeRays`]).
+    #[inline]
+    #[must_use]
     pub fn attributes(&self, chunk: &SetupChunk, r: u32, with_a: bool) -> VertexAttributes {
         if r & EXTRA_VERTEX != 0 {
             let e = chunk.extra[(r & !EXTRA_VERTEX) as usize];
@@ -427,10 +427,10 @@ pub struct ShadeTri {
 
 impl ShadeTri {
     /// Sets up the planes of triangle `tri` whose vertices (in `tri`'s order) carry `v`.
-    #[inline]
-    #[must_use]
     ///
     /// Without `with_a` the planes of the first attribute are left zero.
+    #[inline(always)]
+    #[must_use]
     pub fn new(tri: &RasterTri, v: [VertexAttributes; 3], with_a: bool) -> Self {
         let s = map3([0, 1, 2], |i| pixels(tri.x[i], tri.y[i]));
         let g = barycentric_gradients(s);
