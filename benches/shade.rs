@@ -1,5 +1,7 @@
-//! The shading stage alone: the scalar reference kernel against the 8-lane SIMD kernel, for
-//! 1, 4 and 8 point lights (per-pixel Blinn-Phong, attenuated, as in the perf scenes).
+//! The shading stage alone: the scalar reference kernel against the SIMD kernels (`simd`: the
+//! fastest this CPU runs, 16 lanes with AVX-512; `simd8`: the 8-lane kernel every x86-64
+//! runs), for 1, 4 and 8 point lights (per-pixel Blinn-Phong, attenuated, as in the perf
+//! scenes).
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use glam::Vec3;
@@ -72,7 +74,11 @@ fn shade(c: &mut Criterion) {
     group.throughput(Throughput::Elements((segs.len() * LANES) as u64));
     for lights in [1usize, 4, 8] {
         let ctx = context(lights);
-        for (name, kernel) in [("scalar", Kernel::Scalar), ("simd", Kernel::Simd)] {
+        for (name, kernel) in [
+            ("scalar", Kernel::Scalar),
+            ("simd", Kernel::Simd),
+            ("simd8", Kernel::Simd8),
+        ] {
             group.bench_with_input(
                 BenchmarkId::new(name, format!("{lights}_lights")),
                 &segs,
@@ -108,19 +114,21 @@ fn shade_two_threads(c: &mut Criterion) {
     ));
     for lights in [1usize, 4, 8] {
         let ctx = context(lights);
-        let work = |out: &mut Vec<[u32; LANES]>| {
-            for _ in 0..REPEAT {
-                for (s, o) in segs.chunks(8).zip(out.chunks_mut(8)) {
-                    ctx.shade_segments(Kernel::Simd, std::hint::black_box(s), o);
+        for (name, kernel) in [("simd", Kernel::Simd), ("simd8", Kernel::Simd8)] {
+            let work = |out: &mut Vec<[u32; LANES]>| {
+                for _ in 0..REPEAT {
+                    for (s, o) in segs.chunks(8).zip(out.chunks_mut(8)) {
+                        ctx.shade_segments(kernel, std::hint::black_box(s), o);
+                    }
                 }
-            }
-            out[7][3]
-        };
-        group.bench_function(BenchmarkId::new("simd", format!("{lights}_lights")), |b| {
-            let mut a = vec![[0u32; LANES]; segs.len()];
-            let mut b2 = vec![[0u32; LANES]; segs.len()];
-            b.iter(|| pool.install(|| rayon::join(|| work(&mut a), || work(&mut b2))));
-        });
+                out[7][3]
+            };
+            group.bench_function(BenchmarkId::new(name, format!("{lights}_lights")), |b| {
+                let mut a = vec![[0u32; LANES]; segs.len()];
+                let mut b2 = vec![[0u32; LANES]; segs.len()];
+                b.iter(|| pool.install(|| rayon::join(|| work(&mut a), || work(&mut b2))));
+            });
+        }
     }
     group.finish();
 }

@@ -741,11 +741,17 @@ impl ShadeContext {
         Some(isa.shade(one, [a, b], side as usize, products, self.srgb))
     }
 
-    /// Shades segments per pixel like [`ShadeContext::shade_segment`]; `out` gets one entry
-    /// per segment.
+    /// Shades segments per pixel like [`ShadeContext::shade_segment`], in pairs like
+    /// [`ShadeContext::shade_pair`]; `out` gets one entry per segment.
     pub fn shade_segments(&self, kernel: Kernel, segs: &[Segment], out: &mut [[u32; LANES]]) {
-        for (s, o) in segs.iter().zip(out.iter_mut()) {
-            *o = self.shade_segment(kernel, s);
+        for (s, o) in segs.chunks(2).zip(out.chunks_mut(2)) {
+            if let ([a, b], [oa, ob]) = (s, &mut *o) {
+                [*oa, *ob] = self.shade_pair(kernel, a, b);
+            } else {
+                for (s, o) in s.iter().zip(o.iter_mut()) {
+                    *o = self.shade_segment(kernel, s);
+                }
+            }
         }
     }
 
