@@ -8,7 +8,8 @@ scene and thread count, llvmpipe (render.py --mode glsl, LP_NUM_THREADS=N) and s
 (render --threads N --frames F --json) run alternately, `rounds` times each; both time a frame
 from the loaded scene to the finished framebuffer after one warm-up frame, excluding file
 loading, mesh generation, upload/read-back and PNG encoding. Prints one JSON line per
-measurement and a Markdown table of the medians over rounds and their ratio.
+measurement and a Markdown table of the medians over rounds and their ratio, and of the best
+round on each side (the least disturbed by other work on a shared machine) and its ratio.
 """
 import argparse
 import json
@@ -52,11 +53,12 @@ def main():
                          "--frames", str(args.frames), "--json"])
                 print(json.dumps({"scene": scene, **b}), flush=True)
                 sp.append(b["ms_per_frame_median"])
-            rows.append((scene, threads, statistics.median(lp), statistics.median(sp)))
-    print("\n| scene | threads | llvmpipe ms | specula ms | speedup |")
-    print("|---|---|---|---|---|")
-    for scene, threads, lp, sp in rows:
-        print(f"| {scene} | {threads} | {lp:.1f} | {sp:.1f} | {lp / sp:.1f}x |")
+            rows.append((scene, threads, statistics.median(lp), statistics.median(sp), min(lp), min(sp)))
+    print("\n| scene | threads | llvmpipe ms | specula ms | speedup | best round, llvmpipe | specula | speedup |")
+    print("|---|---|---|---|---|---|---|---|")
+    for scene, threads, lp, sp, lp_best, sp_best in rows:
+        print(f"| {scene} | {threads} | {lp:.1f} | {sp:.1f} | {lp / sp:.1f}x "
+              f"| {lp_best:.1f} | {sp_best:.1f} | {lp_best / sp_best:.1f}x |")
 
 
 if __name__ == "__main__":

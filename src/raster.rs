@@ -22,7 +22,7 @@ use glam::Vec3;
 use crate::bin::TILE_SIZE;
 use crate::camera::EyeRays;
 use crate::fixed::{FIXED_HALF, FIXED_ONE};
-use crate::setup::{LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, ShadeTri, VertexSource, map3};
+use crate::setup::{LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, ShadeTri, VertexSource};
 use crate::simd::{EdgeSteps, F32x8, LANES, Mask8, Vec3x8, depth_test8_masked, lanes_not_equal};
 
 /// Pixels of a full tile.
@@ -451,13 +451,19 @@ pub struct SurfaceSource<'a> {
 
 impl SurfaceSource<'_> {
     /// The attribute planes of a triangle.
-    #[inline]
+    #[inline(always)]
     #[must_use]
     pub fn shade_tri(&self, chunk: &SetupChunk, tri: &RasterTri) -> ShadeTri {
         let with_a = self.rays.is_none();
+        let [r0, r1, r2] = tri.verts;
+        let v = &self.vertices;
         ShadeTri::new(
             tri,
-            map3(tri.verts, |r| self.vertices.attributes(chunk, r, with_a)),
+            [
+                v.attributes(chunk, r0, with_a),
+                v.attributes(chunk, r1, with_a),
+                v.attributes(chunk, r2, with_a),
+            ],
             with_a,
         )
     }
@@ -521,7 +527,7 @@ impl PlaneCache {
     }
 
     /// The planes of triangle `id`, set up on a miss.
-    #[inline]
+    #[inline(always)]
     fn get(
         &mut self,
         src: &SurfaceSource,

@@ -393,7 +393,7 @@ impl VertexSource<'_> {
     ///
     /// Without `with_a` the first attribute is left zero and not read (per-pixel shading
     /// finds positions from the camera's rays instead: [`crate::camera::EyeRays`]).
-    #[inline]
+    #[inline(always)]
     #[must_use]
     pub fn attributes(&self, chunk: &SetupChunk, r: u32, with_a: bool) -> VertexAttributes {
         if r & EXTRA_VERTEX != 0 {

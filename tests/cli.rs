@@ -86,7 +86,11 @@ fn frames_and_json_report_the_contract_keys() {
     assert!(v["ms_per_frame_min"].as_f64().unwrap() <= v["ms_per_frame_median"].as_f64().unwrap());
     assert!(v["stages_ms_median"]["raster_cpu"].is_number());
     let lanes = v["simd_lanes"].as_u64().unwrap();
-    assert_eq!(lanes == 16, specula::shade16::Avx512::detect().is_some(), "{line}");
+    assert_eq!(
+        lanes == 16,
+        specula::shade16::Avx512::detect().is_some(),
+        "{line}"
+    );
     assert!(lanes == 8 || lanes == 16, "{line}");
     assert!(out.exists());
     std::fs::remove_dir_all(dir).unwrap();
