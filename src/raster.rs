@@ -270,6 +270,11 @@ impl SmallEdges {
 /// evaluated pixel within 73 pixels of a vertex, `|E| <= 2 * 2^14 * 73 * 2^8 < 2^30`.
 const BLOCK_EXTENT: i32 = 64 * FIXED_ONE;
 
+/// Up to this many blocks per row, a triangle's blocks are all tested without branching on
+/// their coverage: the 1M-triangle frame's rasterization 35 -> 28.5 ms, the 100k frame's
+/// 12.4 -> 11.0 ms (one thread; 3 and 6 were within noise of 4).
+const BRANCHLESS_BLOCKS: usize = 4;
+
 /// `max - min` of three fixed-point coordinates.
 #[inline]
 fn extent(v: &[i32; 3]) -> i32 {
@@ -336,8 +341,11 @@ impl Target<'_> {
 ///
 /// Two paths with the same coverage and depth per pixel: triangles up to 64 pixels
 /// across (nearly all of a tessellated mesh) test 8-pixel blocks of their bounding box with
-/// i32 edge functions, no per-pixel branch; larger ones get, per row, the exact span where all
-/// three edge functions are non-negative, then full blocks with masked ends.
+/// i32 edge functions, no per-pixel branch (and, up to 4 blocks per row,
+/// no branch on a block's coverage either: a masked depth test of an empty block writes
+/// nothing, and costs less than a branch that goes a different way for each small triangle);
+/// larger ones get, per row, the exact span where all three edge functions are non-negative,
+/// then full blocks with masked ends.
 pub fn raster_triangle<const COUNT: bool>(
     tile: &TileRectPx,
     tri: &RasterTri,
@@ -376,10 +384,9 @@ pub fn raster_triangle<const COUNT: bool>(
             let columns = column_mask(first, lo, hi);
             let mut e = edges.at;
             for y in y_start..=y_end {
-                let mask = steps.coverage(e) & columns;
-                if mask != 0 {
-                    target.block::<COUNT>(y, first, mask);
-                }
+                // No branch on the mask: an empty row's masked test writes nothing, and costs
+                // less than the misprediction of a branch whose outcome differs per triangle.
+                target.block::<COUNT>(y, first, steps.coverage(e) & columns);
                 for i in 0..3 {
                     e[i] += step_y[i];
                 }
@@ -393,6 +400,22 @@ pub fn raster_triangle<const COUNT: bool>(
             n += 1;
         }
         let mut e_row = edges.at;
+        if n <= BRANCHLESS_BLOCKS {
+            // Narrow: every block of every row, unconditionally (as in the one-block case).
+            for y in y_start..=y_end {
+                let mut e = e_row;
+                for (k, &columns) in columns[..n].iter().enumerate() {
+                    target.block::<COUNT>(y, first + k * LANES, steps.coverage(e) & columns);
+                    for i in 0..3 {
+                        e[i] += step8[i];
+                    }
+                }
+                for i in 0..3 {
+                    e_row[i] += step_y[i];
+                }
+            }
+            return;
+        }
         for y in y_start..=y_end {
             let mut e = e_row;
             // A row of a triangle is one span: after covered blocks, the first empty block
