@@ -58,6 +58,13 @@
 //! let r = reflect(n, l);
 //! assert!((r - Vec3::new(-1.0, 1.0, 0.0).normalize()).length() < 1e-6);
 //! ```
+//!
+//! ## Unsafe code
+//!
+//! Denied crate-wide, allowed in exactly two blocks, each with its `SAFETY` argument and a
+//! test: the entry into the AVX-512 kernel ([`shade16`]) after run-time detection, and the
+//! cache prefetch of set-up triangles in the rasterizer ([`raster`]). Both are measured wins
+//! (BENCHMARKS.md).
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
