@@ -83,7 +83,8 @@ fn raster(c: &mut Criterion) {
 }
 
 /// Resolving and shading every tile of a rasterized 1920x1080 frame (4 lights), one core:
-/// the scalar reference against the SIMD kernel.
+/// the scalar reference against the SIMD kernels (`simd`: 16 lanes where the CPU has
+/// AVX-512; `simd8`: 8 lanes).
 fn shade_frame(c: &mut Criterion) {
     let mut g = c.benchmark_group("shade_frame");
     g.sample_size(10).measurement_time(Duration::from_secs(5));
@@ -100,7 +101,11 @@ fn shade_frame(c: &mut Criterion) {
         (prepared.grid.width * prepared.grid.height) as u64,
     ));
     let mut rgb = vec![0u32; specula::raster::TILE_PIXELS];
-    for (id, kernel) in [("scalar", Kernel::Scalar), ("simd", Kernel::Simd)] {
+    for (id, kernel) in [
+        ("scalar", Kernel::Scalar),
+        ("simd", Kernel::Simd),
+        ("simd8", Kernel::Simd8),
+    ] {
         g.bench_function(BenchmarkId::new(id, "4_lights"), |b| {
             b.iter(|| {
                 let mut shaded = 0;

@@ -1,14 +1,17 @@
 //! Shading: the lighting equation applied to a tile's visible surface (per-pixel mode), to
 //! vertices (Gouraud) or to faces (flat), and quantization to 8 bits.
 //!
-//! Two kernels evaluate the same equation: [`Kernel::Scalar`], one point at a time through the
-//! reference [`crate::lighting::Lighting::color_at`], and [`Kernel::Simd`], 8 points per step.
-//! Both consume the same structure-of-arrays input, so either slots into the pipeline.
+//! The kernels evaluate the same equation: [`Kernel::Scalar`], one point at a time through the
+//! reference [`crate::lighting::Lighting::color_at`]; [`Kernel::Simd8`], 8 points per step;
+//! and [`Kernel::Simd`], which shades pairs of segments 16 points per step with AVX-512
+//! ([`crate::shade16`]) where the CPU has it and the pair allows, and is `Simd8` otherwise.
+//! All consume the same structure-of-arrays input, so any slots into the pipeline.
 //!
-//! The SIMD kernel has two forms: `OneSide`, for the common case of 8 lanes that see one side
-//! of one object under lights without spots (per-side and per-light constants folded in
-//! advance), and `Lighting8`, the general form (lanes of mixed sides, spot lights). Both are
-//! held to the scalar reference by the same tests.
+//! The 8-lane kernel has two forms: `OneSide`, for the common case of 8 lanes that see one
+//! side of one object under lights without spots (per-side and per-light constants folded in
+//! advance), and `Lighting8`, the general form (lanes of mixed sides, spot lights). The
+//! 16-lane kernel is `OneSide` on 16 lanes. All are held to the scalar reference by the same
+//! tests.
 
 use glam::Vec3;
 
