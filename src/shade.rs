@@ -703,8 +703,21 @@ impl ShadeContext {
     #[inline(always)]
     fn colors8(&self, p: Vec3x8, n: Vec3x8, sides: &[u32; LANES]) -> Vec3x8 {
         let products = self.products(sides);
-        if let (Some(one), Some(pr)) = (&self.one_side, products) {
-            return one.shade(p, n, sides[0] as usize, pr);
+        if let Some(one) = &self.one_side {
+            if let Some(pr) = products {
+                return one.shade(p, n, sides[0] as usize, pr);
+            }
+            // Two sides (a silhouette: an object and what lies behind it): the one-side
+            // kernel once per side, each lane taking its own side's result.
+            let (s0, s1) = (sides[0], sides[LANES - 1]);
+            if sides.iter().all(|&x| x == s0 || x == s1) {
+                let lights = self.lighting.lights.len();
+                let pr = |s: u32| &self.products[s as usize * lights..(s as usize + 1) * lights];
+                let c0 = one.shade(p, n, s0 as usize, pr(s0));
+                let c1 = one.shade(p, n, s1 as usize, pr(s1));
+                let first = Mask8::from_bools(std::array::from_fn(|i| sides[i] == s0));
+                return first.select3(c0, c1);
+            }
         }
         let mut scratch = None;
         self.lighting8
