@@ -427,12 +427,7 @@ fn json_line(
         "frames": times.len(),
         "threads": threads,
         "kernel": kernel.name(),
-        "simd_lanes": match kernel {
-            Kernel::Scalar => 1,
-            Kernel::Simd8 => 8,
-            Kernel::Simd if specula::shade16::Avx512::detect().is_some() => 16,
-            Kernel::Simd => 8,
-        },
+        "simd_lanes": kernel.lanes(),
         "ms_per_frame_median": median(&mut total),
         "ms_per_frame_min": if min.is_finite() { min } else { 0.0 },
         "stages_ms_median": {

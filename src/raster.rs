@@ -667,8 +667,7 @@ pub fn resolve_segment(
         remaining &= !lanes;
     }
     if let (Some(rays), None) = (&src.rays, src.faces) {
-        let row = rays.d0 + rays.dy * py + rays.dx * px;
-        let dir = Vec3x8::splat(rays.dx).mul_add(iota, Vec3x8::splat(row));
+        let dir = Vec3x8::splat(rays.dx).mul_add(iota, Vec3x8::splat(rays.direction(px, py)));
         seg.a = dir.mul_add(F32x8::ONE / inv_w, Vec3x8::splat(rays.eye));
     }
     Some(seg)

@@ -716,7 +716,7 @@ fn render_tiles(
         }
     }
     front.append(&mut back);
-    let done: Vec<(usize, TileStats)> = front
+    let tiles: Vec<(usize, TileStats)> = front
         .into_par_iter()
         .with_max_len(1)
         .map(|(t, rgb)| {
@@ -748,25 +748,19 @@ fn render_tiles(
             (t, stats)
         })
         .collect();
-    let mut tiles: Vec<Option<TileStats>> = (0..grid.len()).map(|_| None).collect();
-    for (t, stats) in done {
-        tiles[t] = Some(stats);
-    }
     times.tiles = t.elapsed();
 
     let t = Instant::now();
     let w = grid.width;
     let mut coverage = options.count_coverage.then(|| vec![0u16; w * grid.height]);
     let mut pixels_shaded = 0;
-    for (i, tile) in tiles.iter().enumerate() {
-        let Some(tile) = tile else {
-            continue;
-        };
+    // In the order the threads finished: sums of integers, and copies into disjoint places.
+    for (t, tile) in &tiles {
         pixels_shaded += tile.shaded;
         times.raster += tile.raster;
         times.shade += tile.shade;
         if let (Some(cov), Some(tc)) = (&mut coverage, &tile.coverage) {
-            let (x0, y0, tw, th) = grid.rect(i);
+            let (x0, y0, tw, th) = grid.rect(*t);
             for y in 0..th {
                 cov[(y0 + y) * w + x0..(y0 + y) * w + x0 + tw]
                     .copy_from_slice(&tc[y * TILE_SIZE..y * TILE_SIZE + tw]);

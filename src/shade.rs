@@ -50,6 +50,18 @@ impl Kernel {
             Kernel::Simd8 => "simd8",
         }
     }
+
+    /// How many points one step of this kernel shades on this CPU (16 for [`Kernel::Simd`]
+    /// where AVX-512 is detected).
+    #[must_use]
+    pub fn lanes(self) -> usize {
+        match self {
+            Kernel::Scalar => 1,
+            Kernel::Simd8 => LANES,
+            Kernel::Simd if Avx512::detect().is_some() => 2 * LANES,
+            Kernel::Simd => LANES,
+        }
+    }
 }
 
 /// The material a side is lit with, resolved once: for a two-sided back face the back
@@ -635,12 +647,18 @@ impl ShadeContext {
     /// mixed sides (the kernel forms them per lane).
     #[inline(always)]
     fn products(&self, sides: &[u32; LANES]) -> Option<&[LightProducts]> {
-        let lights = self.lighting.lights.len();
-        let s = sides[0] as usize;
         sides
             .iter()
             .all(|&x| x == sides[0])
-            .then(|| &self.products[s * lights..(s + 1) * lights])
+            .then(|| self.side_products(sides[0]))
+    }
+
+    /// The light products of side `side`, one per light.
+    #[inline(always)]
+    fn side_products(&self, side: u32) -> &[LightProducts] {
+        let lights = self.lighting.lights.len();
+        let s = side as usize;
+        &self.products[s * lights..(s + 1) * lights]
     }
 
     /// Lights points `p` with interpolated normals `n` (normalized here; a zero normal stays
@@ -711,10 +729,8 @@ impl ShadeContext {
             // kernel once per side, each lane taking its own side's result.
             let (s0, s1) = (sides[0], sides[LANES - 1]);
             if sides.iter().all(|&x| x == s0 || x == s1) {
-                let lights = self.lighting.lights.len();
-                let pr = |s: u32| &self.products[s as usize * lights..(s as usize + 1) * lights];
-                let c0 = one.shade(p, n, s0 as usize, pr(s0));
-                let c1 = one.shade(p, n, s1 as usize, pr(s1));
+                let c0 = one.shade(p, n, s0 as usize, self.side_products(s0));
+                let c1 = one.shade(p, n, s1 as usize, self.side_products(s1));
                 let first = Mask8::from_bools(std::array::from_fn(|i| sides[i] == s0));
                 return first.select3(c0, c1);
             }
@@ -749,11 +765,11 @@ impl ShadeContext {
             return None;
         };
         let side = a.sides[0];
-        if b.sides[0] != side {
+        if !a.sides.iter().chain(&b.sides).all(|&x| x == side) {
             return None;
         }
-        let (products, _) = (self.products(&a.sides)?, self.products(&b.sides)?);
         one.sides.get(side as usize)?.power.integer()?;
+        let products = self.side_products(side);
         Some(isa.shade(one, [a, b], side as usize, products, self.srgb))
     }
 

@@ -106,6 +106,35 @@ fn model() -> impl Strategy<Value = LightModel> {
         )
 }
 
+/// A fully covered segment of points `p` and normals `n` (8 of each) seen from `sides`.
+fn segment(p: &[Vec3], n: &[Vec3], sides: [u32; LANES]) -> Segment {
+    Segment {
+        mask: 0xff,
+        a: Vec3x8::from_vecs(std::array::from_fn(|i| p[i])),
+        b: Vec3x8::from_vecs(std::array::from_fn(|i| n[i])),
+        sides,
+    }
+}
+
+/// Fails the case unless every lane of `simd` is within one 8-bit level of `scalar`.
+fn lanes_within_one(
+    simd: &[u32; LANES],
+    scalar: &[u32; LANES],
+    what: &str,
+) -> Result<(), TestCaseError> {
+    for i in 0..LANES {
+        let (a, b) = (
+            specula::framebuffer::unpack(simd[i]),
+            specula::framebuffer::unpack(scalar[i]),
+        );
+        prop_assert!(
+            common::channel_diff(a, b) <= 1,
+            "{what}lane {i}: simd {a:?} scalar {b:?}"
+        );
+    }
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(600))]
 
@@ -129,18 +158,10 @@ proptest! {
             viewer: Viewer { eye, backward: Vec3::new(0.3, 0.5, 0.8).normalize() },
         };
         let ctx = ShadeContext::new(lighting, vec![MaterialPair { front, back }], srgb);
-        let seg = Segment {
-            mask: 0xff,
-            a: Vec3x8::from_vecs(std::array::from_fn(|i| points[i])),
-            b: Vec3x8::from_vecs(std::array::from_fn(|i| normals[i])),
-            sides: std::array::from_fn(|i| u32::from(backs[i])),
-        };
+        let seg = segment(&points, &normals, std::array::from_fn(|i| u32::from(backs[i])));
         let simd = ctx.shade_segment(Kernel::Simd, &seg);
         let scalar = ctx.shade_segment(Kernel::Scalar, &seg);
-        for i in 0..LANES {
-            let (a, b) = (specula::framebuffer::unpack(simd[i]), specula::framebuffer::unpack(scalar[i]));
-            prop_assert!(common::channel_diff(a, b) <= 1, "lane {i}: simd {a:?} scalar {b:?}");
-        }
+        lanes_within_one(&simd, &scalar, "")?;
     }
 }
 
@@ -173,18 +194,10 @@ proptest! {
             viewer: Viewer { eye, backward: Vec3::new(-0.2, 0.4, 0.9).normalize() },
         };
         let ctx = ShadeContext::new(lighting, vec![MaterialPair { front, back }], srgb);
-        let seg = Segment {
-            mask: 0xff,
-            a: Vec3x8::from_vecs(std::array::from_fn(|i| points[i])),
-            b: Vec3x8::from_vecs(std::array::from_fn(|i| normals[i])),
-            sides: [side; LANES],
-        };
+        let seg = segment(&points, &normals, [side; LANES]);
         let simd = ctx.shade_segment(Kernel::Simd, &seg);
         let scalar = ctx.shade_segment(Kernel::Scalar, &seg);
-        for i in 0..LANES {
-            let (a, b) = (specula::framebuffer::unpack(simd[i]), specula::framebuffer::unpack(scalar[i]));
-            prop_assert!(common::channel_diff(a, b) <= 1, "lane {i}: simd {a:?} scalar {b:?}");
-        }
+        lanes_within_one(&simd, &scalar, "")?;
     }
 }
 
@@ -216,21 +229,12 @@ proptest! {
             viewer: Viewer { eye, backward: Vec3::new(0.3, -0.2, 0.9).normalize() },
         };
         let ctx = ShadeContext::new(lighting, vec![MaterialPair { front, back }], srgb);
-        let seg = |k: usize| Segment {
-            mask: 0xff,
-            a: Vec3x8::from_vecs(std::array::from_fn(|i| points[k * LANES + i])),
-            b: Vec3x8::from_vecs(std::array::from_fn(|i| normals[k * LANES + i])),
-            sides: [side; LANES],
-        };
-        let (a, b) = (seg(0), seg(1));
+        let (pa, pb) = points.split_at(LANES);
+        let (na, nb) = normals.split_at(LANES);
+        let (a, b) = (segment(pa, na, [side; LANES]), segment(pb, nb, [side; LANES]));
         let simd = ctx.shade_pair(Kernel::Simd, &a, &b);
-        let scalar = [ctx.shade_segment(Kernel::Scalar, &a), ctx.shade_segment(Kernel::Scalar, &b)];
-        for k in 0..2 {
-            for i in 0..LANES {
-                let (x, y) = (specula::framebuffer::unpack(simd[k][i]), specula::framebuffer::unpack(scalar[k][i]));
-                prop_assert!(common::channel_diff(x, y) <= 1, "segment {k} lane {i}: simd {x:?} scalar {y:?}");
-            }
-        }
+        lanes_within_one(&simd[0], &ctx.shade_segment(Kernel::Scalar, &a), "segment 0 ")?;
+        lanes_within_one(&simd[1], &ctx.shade_segment(Kernel::Scalar, &b), "segment 1 ")?;
     }
 }
 
