@@ -61,10 +61,11 @@
 //!
 //! ## Unsafe code
 //!
-//! Denied crate-wide, allowed in exactly two blocks, each with its `SAFETY` argument and a
-//! test: the entry into the AVX-512 kernel ([`shade16`]) after run-time detection, and the
-//! cache prefetch of set-up triangles in the rasterizer ([`raster`]). Both are measured wins
-//! (BENCHMARKS.md).
+//! Denied crate-wide, allowed in exactly three blocks, each with its `SAFETY` argument and a
+//! test: the entry into the AVX-512 kernel ([`shade16`]) after run-time detection, the entry
+//! into the AVX-512 compilation of the tile stages after the same detection
+//! ([`render::Isa`]), and the cache prefetch of set-up triangles in the rasterizer
+//! ([`raster`]). All three are measured wins (BENCHMARKS.md).
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 

@@ -16,7 +16,7 @@ use specula::draw::VectorKind;
 use specula::explain::explain;
 use specula::framebuffer::Framebuffer;
 use specula::overlay::draw_overlays;
-use specula::render::{Frame, RenderOptions, Renderer, StageTimes, prepare};
+use specula::render::{Frame, Isa, RenderOptions, Renderer, StageTimes, prepare};
 use specula::scene::Scene;
 use specula::shade::Kernel;
 
@@ -271,6 +271,7 @@ fn run_render(args: &RenderArgs) -> Result<(), Failure> {
         }
         let options = RenderOptions {
             kernel,
+            isa: Isa::Detect,
             count_coverage: false,
             progress: Some(&tiles_done),
         };

@@ -22,7 +22,9 @@ use glam::Vec3;
 use crate::bin::TILE_SIZE;
 use crate::camera::EyeRays;
 use crate::fixed::{FIXED_HALF, FIXED_ONE};
-use crate::setup::{LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, ShadeTri, VertexSource};
+use crate::setup::{
+    LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, ShadeTri, VertexSource, is_top_left,
+};
 use crate::simd::{EdgeSteps, F32x8, LANES, Mask8, Vec3x8, depth_test8_masked, lanes_not_equal};
 
 /// Pixels of a full tile.
@@ -129,6 +131,7 @@ fn prefetch<T>(r: &T) {
 }
 
 /// Rasterizes every triangle binned into this tile, chunk after chunk, in order.
+#[inline(always)]
 pub fn raster_tile(
     tile: &TileRectPx,
     tile_index: usize,
@@ -168,8 +171,8 @@ struct Edge {
 #[inline(always)]
 fn edge_terms(tri: &RasterTri, i: usize) -> (i32, i32, i32) {
     let j = (i + 1) % 3;
-    let bias = if tri.top_left & (1 << i) != 0 { 0 } else { -1 };
-    (tri.x[j] - tri.x[i], tri.y[j] - tri.y[i], bias)
+    let (dx, dy) = (tri.x[j] - tri.x[i], tri.y[j] - tri.y[i]);
+    (dx, dy, if is_top_left(dx, dy) { 0 } else { -1 })
 }
 
 impl Edge {
@@ -346,16 +349,18 @@ impl Target<'_> {
 /// nothing, and costs less than a branch that goes a different way for each small triangle);
 /// larger ones get, per row, the exact span where all three edge functions are non-negative,
 /// then full blocks with masked ends.
+#[inline(always)]
 pub fn raster_triangle<const COUNT: bool>(
     tile: &TileRectPx,
     tri: &RasterTri,
     id: u32,
     buf: &mut TileBuffers,
 ) {
-    let x_start = tri.bbox[0].max(tile.x0 as i32);
-    let y_start = tri.bbox[1].max(tile.y0 as i32);
-    let x_end = tri.bbox[2].min((tile.x0 + tile.w) as i32 - 1);
-    let y_end = tri.bbox[3].min((tile.y0 + tile.h) as i32 - 1);
+    let [bx0, by0, bx1, by1] = tri.bbox.map(i32::from);
+    let x_start = bx0.max(tile.x0 as i32);
+    let y_start = by0.max(tile.y0 as i32);
+    let x_end = bx1.min((tile.x0 + tile.w) as i32 - 1);
+    let y_end = by1.min((tile.y0 + tile.h) as i32 - 1);
     if x_start > x_end || y_start > y_end {
         return;
     }
@@ -690,7 +695,6 @@ mod tests {
                 verts: [7, 8, 9],
                 face: 10,
                 side: 11,
-                top_left: 5,
             };
             3
         ];
@@ -698,7 +702,7 @@ mod tests {
         for t in &tris {
             prefetch(t);
         }
-        prefetch(&tris[2].top_left);
+        prefetch(&tris[2].side);
         assert_eq!(tris, copy);
     }
 
@@ -725,7 +729,6 @@ mod tests {
                 verts: [0; 3],
                 face: 0,
                 side: 0,
-                top_left: next(8) as u8,
             };
             let (min_x, min_y) = (x.iter().min().unwrap() / FIXED_ONE, oy / FIXED_ONE);
             // The farthest reference a block can take: 8 pixels left of the bounding box.

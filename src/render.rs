@@ -36,6 +36,7 @@ use crate::setup::{
     setup_chunk_into,
 };
 use crate::shade::{Kernel, ShadeContext};
+use crate::shade16::Task;
 use crate::simd::LANES;
 use crate::vertex::{Vertices, transform_into};
 
@@ -44,6 +45,8 @@ use crate::vertex::{Vertices, transform_into};
 pub struct RenderOptions<'a> {
     /// Which shading kernel.
     pub kernel: Kernel,
+    /// Which instructions the tile stages are compiled for.
+    pub isa: Isa,
     /// Also count, per pixel, every fragment that passes coverage (debug; for tests).
     pub count_coverage: bool,
     /// Incremented once per finished tile, for progress display.
@@ -327,6 +330,7 @@ impl Prepared {
     }
 
     /// Rasterizes tile `t` into `buffers` (cleared first).
+    #[inline(always)]
     pub fn raster(&self, t: usize, buffers: &mut TileBuffers) {
         buffers.clear();
         raster_tile(&self.tile_rect(t), t, &self.chunks, buffers);
@@ -340,6 +344,7 @@ impl Prepared {
 
     /// [`Prepared::shade`] with a caller-kept plane cache (cleared here), so that a thread
     /// shading many tiles allocates it once.
+    #[inline(always)]
     pub fn shade_with(
         &self,
         t: usize,
@@ -621,6 +626,49 @@ fn light_both_sides(
     (front, back)
 }
 
+/// The instructions the per-tile stages (raster, resolve, the 8-lane kernel) run.
+///
+/// They are written once, in `wide` and plain Rust, and compiled twice: for the build's
+/// target (x86-64-v3 by default), and inside a function with AVX-512 F, DQ, VL and BW
+/// enabled, where the same operations may use 32 vector registers and mask registers
+/// (`vmovups` under a mask instead of `vmaskmovps`). Both compute the same IEEE operations
+/// in the same order, so the image is the same bit for bit (tested); the AVX-512 one was
+/// 5-8% faster per frame (BENCHMARKS.md).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Isa {
+    /// The AVX-512 compilation where the CPU has AVX-512 F, DQ, VL and BW, else the build's.
+    #[default]
+    Detect,
+    /// The build's target only (for comparisons).
+    Build,
+}
+
+/// Rasterizing and shading one tile: pixels shaded, raster and shade times.
+struct TileTask<'a> {
+    prepared: &'a Prepared,
+    t: usize,
+    kernel: Kernel,
+    buffers: &'a mut TileBuffers,
+    cache: &'a mut PlaneCache,
+    rgb: &'a mut [u32],
+}
+
+impl Task for TileTask<'_> {
+    type Output = (u64, Duration, Duration);
+
+    #[inline(always)]
+    fn run(self) -> Self::Output {
+        let s = Instant::now();
+        self.prepared.raster(self.t, self.buffers);
+        let raster = s.elapsed();
+        let s = Instant::now();
+        let shaded =
+            self.prepared
+                .shade_with(self.t, self.buffers, self.kernel, self.rgb, self.cache);
+        (shaded, raster, s.elapsed())
+    }
+}
+
 /// Per-tile counters.
 struct TileStats {
     shaded: u64,
@@ -729,12 +777,18 @@ fn render_tiles(
                         (b, c)
                     }
                 };
-                let s = Instant::now();
-                prepared.raster(t, buffers);
-                let raster = s.elapsed();
-                let s = Instant::now();
-                let shaded = prepared.shade_with(t, buffers, options.kernel, rgb, cache);
-                let shade = s.elapsed();
+                let task = TileTask {
+                    prepared,
+                    t,
+                    kernel: options.kernel,
+                    buffers,
+                    cache,
+                    rgb,
+                };
+                let (shaded, raster, shade) = match (options.isa, prepared.shade.avx512()) {
+                    (Isa::Detect, Some(isa)) => isa.run(task),
+                    _ => task.run(),
+                };
                 TileStats {
                     shaded,
                     raster,

@@ -51,7 +51,11 @@ const _: () = assert!(CHUNK_TRIANGLES * (crate::clip::MAX_CLIPPED - 2) < 1 << LO
 
 /// A set-up triangle: what rasterization needs, plus references to its vertices for the
 /// lazy attribute setup.
+///
+/// Exactly one 64-byte cache line, aligned to one: the rasterizer and the resolve read one
+/// line per triangle (at 76 bytes, most triangles straddled two).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
 pub struct RasterTri {
     /// Fixed-point x of the vertices (1/256 px), ordered so that the edge functions are
     /// positive inside.
@@ -61,8 +65,8 @@ pub struct RasterTri {
     /// Depth plane `[z0, dz/dx, dz/dy]`, relative to vertex 0.
     pub z: [f32; 3],
     /// Pixel bounding box of the covered pixel centers, inclusive, clamped to the image:
-    /// `[x0, y0, x1, y1]`.
-    pub bbox: [i32; 4],
+    /// `[x0, y0, x1, y1]` (image sides are at most 16384).
+    pub bbox: [u16; 4],
     /// The vertices, in the order of `x` and `y`: a global vertex index, or
     /// `EXTRA_VERTEX | i` for the chunk's clipped vertex `i`.
     pub verts: [u32; 3],
@@ -70,8 +74,17 @@ pub struct RasterTri {
     pub face: u32,
     /// Object index * 2, plus 1 for a back face.
     pub side: u32,
-    /// Bit `i` set when edge `i` (from vertex `i` to `i + 1`) is a top or left edge.
-    pub top_left: u8,
+}
+
+const _: () = assert!(size_of::<RasterTri>() == 64);
+
+/// Whether the edge from a vertex to the next, with fixed-point deltas `(dx, dy)`, is a top
+/// or a left edge of a triangle whose edge functions are positive inside (y down): top is
+/// horizontal going right, left is going up.
+#[inline(always)]
+#[must_use]
+pub fn is_top_left(dx: i32, dy: i32) -> bool {
+    dy < 0 || (dy == 0 && dx > 0)
 }
 
 impl RasterTri {
@@ -193,6 +206,7 @@ pub fn setup_chunk(
 }
 
 /// [`setup_chunk`] into `out`, reusing its buffers from an earlier frame.
+#[inline(always)]
 pub fn setup_chunk_into(
     ctx: &SetupContext,
     src: &VertexSource,
@@ -303,6 +317,7 @@ fn pixels(x: i32, y: i32) -> Vec2 {
     Vec2::new(x as f32, y as f32) * (1.0 / FIXED_ONE as f32)
 }
 
+#[inline(always)]
 fn setup_one(
     ctx: &SetupContext,
     s: &[ScreenVertex; 3],
@@ -349,16 +364,6 @@ fn setup_one(
         return; // covers no pixel center on screen
     }
 
-    // Top-left edges (area2 > 0 orientation, y down): top = horizontal going right,
-    // left = going up.
-    let mut top_left = 0u8;
-    for i in 0..3 {
-        let j = (i + 1) % 3;
-        let (dx, dy) = (xs[j] - xs[i], ys[j] - ys[i]);
-        if dy < 0 || (dy == 0 && dx > 0) {
-            top_left |= 1 << i;
-        }
-    }
     let g = barycentric_gradients([
         pixels(xs[0], ys[0]),
         pixels(xs[1], ys[1]),
@@ -368,11 +373,10 @@ fn setup_one(
         x: xs,
         y: ys,
         z: plane(map3(v, |q| q.z), g),
-        bbox,
+        bbox: bbox.map(|v| v as u16),
         verts: map3(order, |i| verts[i]),
         face: tri.face,
         side: tri.object * 2 + u32::from(!front),
-        top_left,
     });
     rects.push(ctx.grid.tiles_of(bbox));
 }

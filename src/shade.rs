@@ -696,6 +696,7 @@ impl ShadeContext {
 
     /// Shades a segment per pixel (world position in `a`, normal in `b`) to RGB bytes.
     /// Uncovered lanes are computed too (they repeat a covered lane) and ignored by callers.
+    #[inline(always)]
     #[must_use]
     pub fn shade_segment(&self, kernel: Kernel, seg: &Segment) -> [u32; LANES] {
         match kernel {
@@ -744,6 +745,12 @@ impl ShadeContext {
     #[must_use]
     pub fn has_avx512(&self) -> bool {
         self.avx512.is_some()
+    }
+
+    /// The AVX-512 token, when the CPU has the features.
+    #[must_use]
+    pub(crate) fn avx512(&self) -> Option<Avx512> {
+        self.avx512
     }
 
     /// Shades two segments like [`ShadeContext::shade_segment`]. With [`Kernel::Simd`], on a

@@ -7,8 +7,9 @@
 //! instead of 16. This is the one-side kernel of [`crate::shade`] (`OneSide::shade`: the
 //! same terms, in the same order) written in `core::arch` intrinsics and compiled with
 //! `#[target_feature]`; it is entered only through an [`Avx512`] token, which exists only
-//! after `is_x86_feature_detected!` found the features. That entry is the crate's one
-//! `unsafe` block.
+//! after `is_x86_feature_detected!` found the features. The same token also runs a
+//! task compiled with AVX-512 enabled (the tile stages: [`crate::render::Isa`]). Those two
+//! entries are this module's `unsafe` blocks.
 //!
 //! What differs from the 8-lane kernel, by rounding only:
 //! - `1/sqrt` starts from `vrsqrt14ps` (14 bits, against about 12) and takes the same Newton
@@ -33,11 +34,12 @@ mod imp {
 
     use glam::Vec3;
 
+    use super::Task;
     use crate::raster::Segment;
     use crate::shade::{LightProducts, OneSide, PlainLight, quantize8};
     use crate::simd::{F32x8, LANES, Vec3x8};
 
-    /// Proof that this CPU runs AVX-512 F and DQ: the only way into the 16-lane kernel.
+    /// Proof that this CPU runs AVX-512 F, DQ, VL and BW: the only way into AVX-512 code.
     #[derive(Clone, Copy, Debug, PartialEq, Eq)]
     pub struct Avx512(());
 
@@ -45,8 +47,24 @@ mod imp {
         /// The token, when the CPU has the features.
         #[must_use]
         pub fn detect() -> Option<Self> {
-            (is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512dq"))
-                .then_some(Self(()))
+            (is_x86_feature_detected!("avx512f")
+                && is_x86_feature_detected!("avx512dq")
+                && is_x86_feature_detected!("avx512vl")
+                && is_x86_feature_detected!("avx512bw"))
+            .then_some(Self(()))
+        }
+
+        /// Runs `f` compiled with AVX-512 F, DQ, VL and BW enabled: the code inlined into it
+        /// (the `#[inline(always)]` tile stages) may use 32 vector registers and mask
+        /// registers, whatever the build's target.
+        #[inline]
+        pub(crate) fn run<T: Task>(self, f: T) -> T::Output {
+            #[allow(unsafe_code)]
+            // SAFETY: `with_avx512` needs AVX-512 F, DQ, VL and BW, and an `Avx512` is only
+            // made by `detect`, after `is_x86_feature_detected!` found all four.
+            unsafe {
+                with_avx512(f)
+            }
         }
 
         /// The packed pixels of two segments (points in `a`, normals in `b`, normalized
@@ -70,6 +88,12 @@ mod imp {
                 shade16(one, segs, side, products, srgb)
             }
         }
+    }
+
+    /// `f.run()`, compiled with the features.
+    #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx512bw")]
+    fn with_avx512<T: Task>(f: T) -> T::Output {
+        f.run()
     }
 
     /// Sixteen 3-vectors, structure of arrays.
@@ -407,6 +431,16 @@ mod imp {
 #[cfg(target_arch = "x86_64")]
 pub use imp::Avx512;
 
+/// Work that `Avx512::run` compiles with AVX-512 enabled: `run` must be
+/// `#[inline(always)]` (a closure's body is not inlined reliably), and so must what it calls
+/// to benefit.
+pub(crate) trait Task {
+    /// What the work returns.
+    type Output;
+    /// Does the work.
+    fn run(self) -> Self::Output;
+}
+
 /// Proof that this CPU runs AVX-512: never made off x86-64.
 #[cfg(not(target_arch = "x86_64"))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -418,6 +452,10 @@ impl Avx512 {
     #[must_use]
     pub fn detect() -> Option<Self> {
         None
+    }
+
+    pub(crate) fn run<T: Task>(self, _: T) -> T::Output {
+        match self.0 {}
     }
 
     pub(crate) fn shade(

@@ -9,7 +9,7 @@ use specula::lighting::{
     Light, LightModel, LightSource, Lighting, Material, MaterialPair, SpecularModel, Spot, Viewer,
 };
 use specula::raster::Segment;
-use specula::render::{RenderOptions, render};
+use specula::render::{Isa, RenderOptions, render};
 use specula::scene::Scene;
 use specula::shade::{Kernel, ShadeContext};
 use specula::simd::{LANES, Vec3x8};
@@ -244,8 +244,10 @@ proptest! {
 fn avx512_is_detected_where_the_cpu_has_it() {
     #[cfg(target_arch = "x86_64")]
     {
-        let cpu =
-            std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx512dq");
+        let cpu = std::is_x86_feature_detected!("avx512f")
+            && std::is_x86_feature_detected!("avx512dq")
+            && std::is_x86_feature_detected!("avx512vl")
+            && std::is_x86_feature_detected!("avx512bw");
         let lighting = Lighting {
             model: LightModel::default(),
             lights: Vec::new(),
@@ -287,6 +289,30 @@ fn every_example_renders_and_simd_matches_scalar_on_the_whole_image() {
             assert!(
                 off_by_two * 1000 <= pixels,
                 "{} ({kernel:?}): {off_by_two} channels off by 2",
+                path.display()
+            );
+        }
+    }
+}
+
+/// The tile stages compiled for AVX-512 compute what the build's compilation computes, bit
+/// for bit, with every kernel (on a CPU without AVX-512 both runs take the build's path).
+#[test]
+fn the_avx512_compilation_of_the_tile_stages_gives_the_same_image() {
+    for path in common::example_scenes() {
+        let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        for kernel in [Kernel::Scalar, Kernel::Simd, Kernel::Simd8] {
+            let frame = |isa| {
+                let options = RenderOptions {
+                    kernel,
+                    isa,
+                    ..RenderOptions::default()
+                };
+                render(&scene, &options).image
+            };
+            assert!(
+                frame(Isa::Detect) == frame(Isa::Build),
+                "{} ({kernel:?})",
                 path.display()
             );
         }

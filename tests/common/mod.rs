@@ -43,7 +43,7 @@ pub fn render_with(scene: &Scene, kernel: Kernel, count_coverage: bool) -> Frame
         &RenderOptions {
             kernel,
             count_coverage,
-            progress: None,
+            ..RenderOptions::default()
         },
     )
 }
