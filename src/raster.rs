@@ -112,22 +112,37 @@ const PREFETCH_AHEAD: usize = 16;
 #[inline(always)]
 fn prefetch<T>(r: &T) {
     #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-        let p = std::ptr::from_ref(r).cast::<i8>();
-        #[allow(unsafe_code)]
-        // SAFETY: a prefetch is only a hint: it never faults, reads no value into the
-        // program and writes no memory, whatever the address; `p` comes from a live
-        // reference and `wrapping_add` forms the second address without UB.
-        unsafe {
-            _mm_prefetch::<_MM_HINT_T0>(p);
-            if size_of::<T>() > 64 {
-                _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(64));
-            }
-        }
-    }
+    prefetch_hint::<{ std::arch::x86_64::_MM_HINT_T0 }, T>(r);
     #[cfg(not(target_arch = "x86_64"))]
     let _ = r;
+}
+
+/// Like [`prefetch`], but for writing: the lines arrive owned (`prefetchw`), so that the
+/// first store to each does not wait for it. `r` may be uninitialized memory.
+#[inline(always)]
+pub(crate) fn prefetch_for_write<T>(r: &T) {
+    #[cfg(target_arch = "x86_64")]
+    prefetch_hint::<{ std::arch::x86_64::_MM_HINT_ET0 }, T>(r);
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = r;
+}
+
+/// A prefetch of `*r` with hint `H`.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn prefetch_hint<const H: i32, T>(r: &T) {
+    use std::arch::x86_64::_mm_prefetch;
+    let p = std::ptr::from_ref(r).cast::<i8>();
+    #[allow(unsafe_code)]
+    // SAFETY: a prefetch is only a hint: it never faults, reads no value into the program
+    // and writes no memory, whatever the address; `p` comes from a live reference and
+    // `wrapping_add` forms the second address without UB.
+    unsafe {
+        _mm_prefetch::<H>(p);
+        if size_of::<T>() > 64 {
+            _mm_prefetch::<H>(p.wrapping_add(64));
+        }
+    }
 }
 
 /// Rasterizes every triangle binned into this tile, chunk after chunk, in order.

@@ -24,7 +24,7 @@ use glam::{Vec2, Vec3};
 use crate::bin::{Bins, TileGrid, TileRect};
 use crate::camera::Viewport;
 use crate::clip::{ClipVertex, GuardBand, clip_triangle};
-use crate::fixed::{FIXED_ONE, Fixed};
+use crate::fixed::{FIXED_HALF, FIXED_ONE, Fixed};
 use crate::scene::Cull;
 use crate::vertex::{ScreenVertex, Vertices, project};
 
@@ -206,6 +206,11 @@ pub fn setup_chunk(
 }
 
 /// [`setup_chunk`] into `out`, reusing its buffers from an earlier frame.
+///
+/// Input triangles are taken 8 at a time: those inside the guard band whose vertices lie
+/// within [`BATCH_DELTA`] of each other (nearly all of a tessellated mesh) are set up together
+/// in SIMD (`setup8`, the same operations as the one-triangle path, so the same bits), the
+/// others one by one, and the results are emitted in submission order.
 #[inline(always)]
 pub fn setup_chunk_into(
     ctx: &SetupContext,
@@ -216,77 +221,292 @@ pub fn setup_chunk_into(
 ) {
     out.raster.clear();
     out.extra.clear();
-    out.stats = SetupStats::default();
+    out.raster.reserve(range.len());
+    let mut stats = SetupStats::default();
     let mut rects = std::mem::take(&mut out.rects);
     rects.clear();
+    rects.reserve(range.len());
     let vx = src.vertices;
-    for t in range {
-        out.stats.input += 1;
-        let tri = fetch(t);
-        let [i0, i1, i2] = map3(tri.verts, |i| i as usize);
-        let codes = [vx.outcode[i0], vx.outcode[i1], vx.outcode[i2]];
-        if codes[0] & codes[1] & codes[2] != 0 {
-            out.stats.outside += 1;
-            continue;
-        }
-        let union = codes[0] | codes[1] | codes[2];
-        if union == 0 {
-            let s = [vx.screen[i0], vx.screen[i1], vx.screen[i2]];
-            setup_one(ctx, &s, tri.verts, &tri, out, &mut rects);
-            continue;
-        }
-        out.stats.clipped += 1;
-        let cv = map3(tri.verts, |i| {
-            let i = i as usize;
-            ClipVertex {
-                clip: vx.clip[i],
-                a: src.a[i],
-                b: src.b[i],
-            }
-        });
-        // A NaN outcode (u8::MAX) clips everything away.
-        let poly = clip_triangle(cv, union & 0b11_1111, &ctx.guard);
-        let mut refs = Vec::with_capacity(poly.vertices().len());
-        let mut screens = Vec::with_capacity(poly.vertices().len());
-        for v in poly.vertices() {
-            match project(&ctx.viewport, v.clip) {
-                Some(s) => {
-                    refs.push(EXTRA_VERTEX | out.extra.len() as u32);
-                    out.extra.push(ExtraVertex {
-                        inv_w: s.inv_w,
-                        a: v.a,
-                        b: v.b,
-                    });
-                    screens.push(s);
-                }
-                None => {
-                    refs.clear();
-                    break;
+    let mut start = range.start;
+    while start < range.end {
+        let n = (range.end - start).min(BATCH);
+        let mut tris = [InputTriangle {
+            verts: [0; 3],
+            face: 0,
+            object: 0,
+        }; BATCH];
+        let mut batch = Batch::default();
+        // Lanes inside the guard band (screen positions valid), and entirely outside.
+        let (mut inside, mut outside) = (0u8, 0u8);
+        for (k, slot) in tris.iter_mut().enumerate().take(n) {
+            let tri = fetch(start + k);
+            *slot = tri;
+            let [i0, i1, i2] = map3(tri.verts, |i| i as usize);
+            let codes = [vx.outcode[i0], vx.outcode[i1], vx.outcode[i2]];
+            if codes[0] & codes[1] & codes[2] != 0 {
+                outside |= 1 << k;
+            } else if codes[0] | codes[1] | codes[2] == 0 {
+                inside |= 1 << k;
+                for (v, i) in [i0, i1, i2].into_iter().enumerate() {
+                    let q = vx.screen[i];
+                    batch.x[v][k] = q.x.raw();
+                    batch.y[v][k] = q.y.raw();
+                    batch.z[v][k] = q.z;
                 }
             }
         }
-        if refs.len() < 3 {
-            if poly.vertices().is_empty() {
-                out.stats.outside += 1;
+        let set = setup8(ctx, &batch);
+        for (k, tri) in tris.iter().enumerate().take(n) {
+            stats.input += 1;
+            let bit = 1u8 << k;
+            if outside & bit != 0 {
+                stats.outside += 1;
+            } else if inside & bit != 0 && set.small & bit != 0 {
+                set.emit(k, tri, &mut stats, &mut out.raster, &mut rects, &ctx.grid);
+            } else if inside & bit != 0 {
+                let [i0, i1, i2] = map3(tri.verts, |i| i as usize);
+                let s = [vx.screen[i0], vx.screen[i1], vx.screen[i2]];
+                setup_one(
+                    ctx,
+                    &s,
+                    tri.verts,
+                    tri,
+                    &mut stats,
+                    &mut out.raster,
+                    &mut rects,
+                );
             } else {
-                out.stats.degenerate += 1;
+                clip_and_setup(ctx, src, tri, &mut stats, out, &mut rects);
             }
-            continue;
         }
-        for k in 1..refs.len() - 1 {
-            let s = [screens[0], screens[k], screens[k + 1]];
-            setup_one(
-                ctx,
-                &s,
-                [refs[0], refs[k], refs[k + 1]],
-                &tri,
-                out,
-                &mut rects,
-            );
-        }
+        start += n;
     }
+    out.stats = stats;
     out.bins.rebuild(&ctx.grid, &rects);
     out.rects = rects;
+}
+
+/// Triangles set up together.
+const BATCH: usize = 8;
+
+/// How many set-up triangles ahead of the one being written its line is claimed.
+const WRITE_AHEAD: usize = 32;
+
+/// Bound (fixed point, exclusive) on the vertex differences of a triangle set up in the batch
+/// path: 128 pixels, so that `area2`, a difference of two products below `2^30` each, is
+/// exact in i32.
+pub const BATCH_DELTA: i32 = 1 << 15;
+
+/// Eight triangles' screen vertices, structure of arrays: `x[v][lane]`.
+#[derive(Clone, Copy, Debug, Default)]
+struct Batch {
+    x: [[i32; BATCH]; 3],
+    y: [[i32; BATCH]; 3],
+    z: [[f32; BATCH]; 3],
+}
+
+/// What [`setup8`] found for eight triangles, per lane.
+#[derive(Clone, Copy, Debug)]
+struct Setup8 {
+    /// Lanes within [`BATCH_DELTA`]: the other fields are valid for them.
+    small: u8,
+    /// Zero area.
+    degenerate: u8,
+    /// Dropped by face culling.
+    culled: u8,
+    /// Front-facing.
+    front: u8,
+    /// Lanes whose bounding box holds a pixel center.
+    covers: u8,
+    /// Vertices in edge order (see [`RasterTri`]).
+    x: [[i32; BATCH]; 3],
+    y: [[i32; BATCH]; 3],
+    /// Depth plane.
+    z: [[f32; BATCH]; 3],
+    /// Bounding box, clamped.
+    bbox: [[i32; BATCH]; 4],
+}
+
+impl Setup8 {
+    /// Emits lane `k` (a small triangle) like [`setup_one`].
+    #[inline(always)]
+    fn emit(
+        &self,
+        k: usize,
+        tri: &InputTriangle,
+        stats: &mut SetupStats,
+        raster: &mut Vec<RasterTri>,
+        rects: &mut Vec<TileRect>,
+        grid: &TileGrid,
+    ) {
+        let bit = 1u8 << k;
+        // The set-up triangles leave the 2 MiB L2 (64 MB per 1M triangles): claim the line
+        // to be written ahead, so the store does not wait for the line to be read in.
+        if let Some(ahead) = raster.spare_capacity_mut().get(WRITE_AHEAD) {
+            crate::raster::prefetch_for_write(ahead);
+        }
+        if self.degenerate & bit != 0 {
+            stats.degenerate += 1;
+            return;
+        }
+        if self.culled & bit != 0 {
+            stats.culled += 1;
+            return;
+        }
+        stats.drawn += 1;
+        if self.covers & bit == 0 {
+            return;
+        }
+        let front = self.front & bit != 0;
+        let order = if front { [0, 2, 1] } else { [0, 1, 2] };
+        let bbox = [0, 1, 2, 3].map(|i| self.bbox[i][k]);
+        raster.push(RasterTri {
+            x: map3([0, 1, 2], |v| self.x[v][k]),
+            y: map3([0, 1, 2], |v| self.y[v][k]),
+            z: map3([0, 1, 2], |i| self.z[i][k]),
+            bbox: bbox.map(|v| v as u16),
+            verts: map3(order, |i| tri.verts[i]),
+            face: tri.face,
+            side: tri.object * 2 + u32::from(!front),
+        });
+        rects.push(grid.tiles_of(bbox));
+    }
+}
+
+/// Sets up eight triangles at once: the arithmetic of [`setup_one`] (the same operations in
+/// the same order, so the same bits), for the lanes whose vertex differences are below
+/// [`BATCH_DELTA`]. Lanes with other data compute garbage that `small` marks unused.
+#[inline(always)]
+fn setup8(ctx: &SetupContext, b: &Batch) -> Setup8 {
+    use wide::{f32x8, i32x8};
+    let bits = |m: i32x8| m.to_bitmask() as u8;
+    let (x, y) = (b.x.map(i32x8::new), b.y.map(i32x8::new));
+    let z = b.z.map(f32x8::new);
+    let d = |v: [i32x8; 3], i: usize| v[i] - v[0];
+    let (d1x, d1y, d2x, d2y) = (d(x, 1), d(y, 1), d(x, 2), d(y, 2));
+    let limit = i32x8::splat(BATCH_DELTA);
+    let near = |v: i32x8| v.abs().simd_lt(limit);
+    let small = near(d1x) & near(d1y) & near(d2x) & near(d2y);
+    let area2 = d1x * d2y - d1y * d2x;
+    let zero = i32x8::ZERO;
+    let degenerate = area2.simd_eq(zero);
+    let front = area2.simd_lt(zero);
+    let culled = match ctx.cull {
+        Cull::None => zero,
+        Cull::Back => !front,
+        Cull::Front => front,
+    };
+    // Edge order: vertices 1 and 2 swap for a front face.
+    let x = [x[0], front.select(x[2], x[1]), front.select(x[1], x[2])];
+    let y = [y[0], front.select(y[2], y[1]), front.select(y[1], y[2])];
+    let fz = wide::bytemuck::cast::<i32x8, f32x8>(front);
+    let z = [z[0], fz.select(z[2], z[1]), fz.select(z[1], z[2])];
+    // Bounding box of pixel centers: `Fixed::first_center_at_or_after` is
+    // `-floor((half - v) / one)`, `last_center_at_or_before` is `floor((v - half) / one)`,
+    // arithmetic shifts here.
+    let half = i32x8::splat(FIXED_HALF);
+    let shift = FIXED_ONE.trailing_zeros();
+    let lo = |v: [i32x8; 3]| -((half - v[0].min(v[1]).min(v[2])) >> shift);
+    let hi = |v: [i32x8; 3]| (v[0].max(v[1]).max(v[2]) - half) >> shift;
+    let (w, h) = (
+        ctx.viewport.width as i32 - 1,
+        ctx.viewport.height as i32 - 1,
+    );
+    let bbox = [
+        lo(x).max(zero),
+        lo(y).max(zero),
+        hi(x).min(i32x8::splat(w)),
+        hi(y).min(i32x8::splat(h)),
+    ];
+    let empty = bbox[0].simd_gt(bbox[2]) | bbox[1].simd_gt(bbox[3]);
+    // `barycentric_gradients` and `plane`, lane by lane.
+    let scale = f32x8::splat(1.0 / FIXED_ONE as f32);
+    let (px, py) = (
+        x.map(|v| v.round_float() * scale),
+        y.map(|v| v.round_float() * scale),
+    );
+    let (e1x, e1y, e2x, e2y) = (px[1] - px[0], py[1] - py[0], px[2] - px[0], py[2] - py[0]);
+    let inv_det = f32x8::ONE / (e1x * e2y - e2x * e1y);
+    let g = [e2y * inv_det, -e2x * inv_det, -e1y * inv_det, e1x * inv_det];
+    let (dz1, dz2) = (z[1] - z[0], z[2] - z[0]);
+    let zp = [z[0], dz1 * g[0] + dz2 * g[2], dz1 * g[1] + dz2 * g[3]];
+    Setup8 {
+        small: bits(small),
+        degenerate: bits(degenerate),
+        culled: bits(culled),
+        front: bits(front),
+        covers: !bits(empty),
+        x: x.map(i32x8::to_array),
+        y: y.map(i32x8::to_array),
+        z: zp.map(f32x8::to_array),
+        bbox: bbox.map(i32x8::to_array),
+    }
+}
+
+/// Clips an input triangle that crosses a clipping plane (or has a non-finite vertex) and
+/// sets up the triangles of the clipped polygon.
+#[inline(never)]
+fn clip_and_setup(
+    ctx: &SetupContext,
+    src: &VertexSource,
+    tri: &InputTriangle,
+    stats: &mut SetupStats,
+    out: &mut SetupChunk,
+    rects: &mut Vec<TileRect>,
+) {
+    let vx = src.vertices;
+    let [i0, i1, i2] = map3(tri.verts, |i| i as usize);
+    let union = vx.outcode[i0] | vx.outcode[i1] | vx.outcode[i2];
+    stats.clipped += 1;
+    let cv = map3(tri.verts, |i| {
+        let i = i as usize;
+        ClipVertex {
+            clip: vx.clip[i],
+            a: src.a[i],
+            b: src.b[i],
+        }
+    });
+    // A NaN outcode (u8::MAX) clips everything away.
+    let poly = clip_triangle(cv, union & 0b11_1111, &ctx.guard);
+    let mut refs = Vec::with_capacity(poly.vertices().len());
+    let mut screens = Vec::with_capacity(poly.vertices().len());
+    for v in poly.vertices() {
+        match project(&ctx.viewport, v.clip) {
+            Some(s) => {
+                refs.push(EXTRA_VERTEX | out.extra.len() as u32);
+                out.extra.push(ExtraVertex {
+                    inv_w: s.inv_w,
+                    a: v.a,
+                    b: v.b,
+                });
+                screens.push(s);
+            }
+            None => {
+                refs.clear();
+                break;
+            }
+        }
+    }
+    if refs.len() < 3 {
+        if poly.vertices().is_empty() {
+            stats.outside += 1;
+        } else {
+            stats.degenerate += 1;
+        }
+        return;
+    }
+    for k in 1..refs.len() - 1 {
+        let s = [screens[0], screens[k], screens[k + 1]];
+        setup_one(
+            ctx,
+            &s,
+            [refs[0], refs[k], refs[k + 1]],
+            tri,
+            stats,
+            &mut out.raster,
+            rects,
+        );
+    }
 }
 
 /// A plane `[f0, df/dx, df/dy]` through values `f` at the three vertices, given the
@@ -323,7 +543,8 @@ fn setup_one(
     s: &[ScreenVertex; 3],
     verts: [u32; 3],
     tri: &InputTriangle,
-    out: &mut SetupChunk,
+    stats: &mut SetupStats,
+    raster: &mut Vec<RasterTri>,
     rects: &mut Vec<TileRect>,
 ) {
     let (x, y) = (map3(*s, |q| q.x.raw()), map3(*s, |q| q.y.raw()));
@@ -331,7 +552,7 @@ fn setup_one(
     let d2 = (i64::from(x[2] - x[0]), i64::from(y[2] - y[0]));
     let area2 = d1.0 * d2.1 - d1.1 * d2.0;
     if area2 == 0 {
-        out.stats.degenerate += 1;
+        stats.degenerate += 1;
         return;
     }
     let front = area2 < 0;
@@ -341,10 +562,10 @@ fn setup_one(
         Cull::Front => front,
     };
     if culled {
-        out.stats.culled += 1;
+        stats.culled += 1;
         return;
     }
-    out.stats.drawn += 1;
+    stats.drawn += 1;
     // Order the vertices so that area2 > 0 (edge functions positive inside).
     let order = if front { [0, 2, 1] } else { [0, 1, 2] };
     let v = map3(order, |i| s[i]);
@@ -369,7 +590,7 @@ fn setup_one(
         pixels(xs[1], ys[1]),
         pixels(xs[2], ys[2]),
     ]);
-    out.raster.push(RasterTri {
+    raster.push(RasterTri {
         x: xs,
         y: ys,
         z: plane(map3(v, |q| q.z), g),
@@ -475,5 +696,110 @@ impl ShadeTri {
     fn plane_at(&self, p: &[f32; 3], x: f32, y: f32) -> f32 {
         let (dx, dy) = (x - self.origin.x, y - self.origin.y);
         p[0] + p[1] * dx + p[2] * dy
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixed::MAX_COORD;
+
+    /// The batch path ([`setup8`] and `Setup8::emit`) sets up exactly what [`setup_one`] does,
+    /// bit for bit, for every cull mode: both facings, zero areas, boxes off the image, and
+    /// triangles at the batch's size limit (which go to the one-by-one path).
+    #[test]
+    fn the_batch_path_equals_the_one_triangle_path() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = |m: i32| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state % m as u64) as i32
+        };
+        let viewport = Viewport {
+            width: 300,
+            height: 200,
+        };
+        let grid = TileGrid::new(300, 200);
+        let mut batched_small = 0;
+        for cull in [Cull::None, Cull::Back, Cull::Front] {
+            let ctx = SetupContext {
+                viewport,
+                guard: GuardBand::for_viewport(300, 200, MAX_COORD),
+                cull,
+                grid,
+            };
+            for _ in 0..400 {
+                let mut batch = Batch::default();
+                let mut screens = [[ScreenVertex::default(); 3]; BATCH];
+                for (k, s) in screens.iter_mut().enumerate() {
+                    // Around the image (and off it), up to 140 pixels across; every fourth
+                    // triangle a line (zero area).
+                    let (ox, oy) = (next(360 * 256) - 30 * 256, next(260 * 256) - 30 * 256);
+                    let reach = if next(2) == 0 { 4 * 256 } else { 140 * 256 };
+                    for v in 0..3 {
+                        let (x, y) = if k % 4 == 3 && v == 2 {
+                            (
+                                2 * s[1].x.raw() - s[0].x.raw(),
+                                2 * s[1].y.raw() - s[0].y.raw(),
+                            )
+                        } else {
+                            (ox + next(reach), oy + next(reach))
+                        };
+                        s[v] = ScreenVertex {
+                            x: Fixed::from_pixels(x as f32 / 256.0).unwrap(),
+                            y: Fixed::from_pixels(y as f32 / 256.0).unwrap(),
+                            z: next(1000) as f32 / 1000.0,
+                            inv_w: 1.0,
+                        };
+                        batch.x[v][k] = s[v].x.raw();
+                        batch.y[v][k] = s[v].y.raw();
+                        batch.z[v][k] = s[v].z;
+                    }
+                }
+                let set = setup8(&ctx, &batch);
+                let (mut want, mut got) = (Vec::new(), Vec::new());
+                let (mut want_rects, mut got_rects) = (Vec::new(), Vec::new());
+                let (mut want_stats, mut got_stats) =
+                    (SetupStats::default(), SetupStats::default());
+                for (k, s) in screens.iter().enumerate() {
+                    let tri = InputTriangle {
+                        verts: [3 * k as u32, 3 * k as u32 + 1, 3 * k as u32 + 2],
+                        face: k as u32,
+                        object: 1,
+                    };
+                    setup_one(
+                        &ctx,
+                        s,
+                        tri.verts,
+                        &tri,
+                        &mut want_stats,
+                        &mut want,
+                        &mut want_rects,
+                    );
+                    if set.small & (1 << k) != 0 {
+                        batched_small += 1;
+                        set.emit(k, &tri, &mut got_stats, &mut got, &mut got_rects, &grid);
+                    } else {
+                        setup_one(
+                            &ctx,
+                            s,
+                            tri.verts,
+                            &tri,
+                            &mut got_stats,
+                            &mut got,
+                            &mut got_rects,
+                        );
+                    }
+                }
+                assert_eq!(got, want);
+                assert_eq!(got_rects, want_rects);
+                assert_eq!(got_stats, want_stats);
+            }
+        }
+        assert!(
+            batched_small > 3 * 400 * BATCH / 3,
+            "most lanes take the batch path"
+        );
     }
 }

@@ -16,10 +16,14 @@ use rayon::prelude::*;
 use crate::camera::Viewport;
 use crate::clip::GuardBand;
 use crate::fixed::Fixed;
+use crate::raster::prefetch_for_write;
 use crate::scene::Scene;
 
 /// Vertices processed per parallel work item.
 const CHUNK: usize = 4096;
+
+/// How many vertices ahead of the one being written the output lines are claimed.
+const WRITE_AHEAD: usize = 32;
 
 /// A projected vertex: snapped screen position, screen depth in `[0, 1]` and `1/w`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -156,6 +160,22 @@ pub fn transform_into(
                 let positions = &mesh.positions[local..local + run];
                 let normals = &mesh.normals[local..local + run];
                 for (i, (p, n)) in positions.iter().zip(normals).enumerate() {
+                    // The output leaves L2 (57 bytes a vertex): claim the lines about to be
+                    // written, once per 4 vertices (a 64-byte line of `clip` and `screen`).
+                    if i % 4 == 0 {
+                        let ahead = k + i + WRITE_AHEAD;
+                        if let (Some(c), Some(s), Some(w), Some(n)) = (
+                            clip.get(ahead),
+                            screen.get(ahead),
+                            world.get(ahead),
+                            normal.get(ahead),
+                        ) {
+                            prefetch_for_write(c);
+                            prefetch_for_write(s);
+                            prefetch_for_write(w);
+                            prefetch_for_write(n);
+                        }
+                    }
                     let c = m.mvp * p.extend(1.0);
                     clip[k + i] = c;
                     let mut code = guard.outcode(c);
