@@ -21,7 +21,7 @@ use crate::lighting::{
 };
 use crate::raster::Segment;
 use crate::shade16::Avx512;
-use crate::simd::{F32x8, LANES, Mask8, Power, Vec3x8, pack_rgba8};
+use crate::simd::{F32x8, LANES, Mask8, Power, Vec3x8, lanes_not_equal, pack_rgba8};
 
 /// Lights the SIMD kernel evaluates phase by phase (see `Lighting8::shade`).
 const LIGHT_GROUP: usize = 4;
@@ -771,13 +771,33 @@ impl ShadeContext {
         let (Kernel::Simd, Some(isa), Some(one)) = (kernel, self.avx512, &self.one_side) else {
             return None;
         };
-        let side = a.sides[0];
-        if !a.sides.iter().chain(&b.sides).all(|&x| x == side) {
+        let run = |side: u32| {
+            one.sides.get(side as usize)?.power.integer()?;
+            let products = self.side_products(side);
+            Some(isa.shade(one, [a, b], side as usize, products, self.srgb))
+        };
+        // Lanes of each segment that see a side other than `side`.
+        let other = |seg: &Segment, side: u32| lanes_not_equal(&seg.sides, side);
+        let (s0, s1) = (a.sides[0], b.sides[LANES - 1]);
+        let (a_other, b_other) = (other(a, s0), other(b, s0));
+        if a_other == 0 && b_other == 0 {
+            return run(s0);
+        }
+        // Two sides, at least one segment a silhouette holding both (an object's edge over
+        // what lies behind it): all 16 lanes once per side, each lane taking its own side's
+        // pixel, instead of three or four 8-lane runs. Two segments of one side each stay on
+        // 8 lanes, one run each.
+        if a_other & other(a, s1) != 0 || b_other & other(b, s1) != 0 {
             return None;
         }
-        one.sides.get(side as usize)?.power.integer()?;
-        let products = self.side_products(side);
-        Some(isa.shade(one, [a, b], side as usize, products, self.srgb))
+        if a_other == 0 && other(b, s1) == 0 {
+            return None;
+        }
+        let (c0, c1) = (run(s0)?, run(s1)?);
+        let pick = |c0: [u32; LANES], c1: [u32; LANES], second: u8| {
+            std::array::from_fn(|i| if second & (1 << i) != 0 { c1[i] } else { c0[i] })
+        };
+        Some([pick(c0[0], c1[0], a_other), pick(c0[1], c1[1], b_other)])
     }
 
     /// Shades segments per pixel like [`ShadeContext::shade_segment`], in pairs like

@@ -204,9 +204,10 @@ proptest! {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(600))]
 
-    /// The 16-lane kernel (two segments on one side, no spot lights, integer shininess) within
-    /// one 8-bit level of the reference on every lane. Off AVX-512 machines `shade_pair` runs
-    /// the 8-lane kernel twice, which this checks the same way.
+    /// The 16-lane kernel (no spot lights, integer shininess) within one 8-bit level of the
+    /// reference on every lane: two segments on one side, or silhouettes (lanes of two sides,
+    /// which run the kernel once per side). Off AVX-512 machines `shade_pair` runs the 8-lane
+    /// kernel twice, which this checks the same way.
     #[test]
     fn sixteen_lane_kernel_matches_the_scalar_reference(
         model in model(),
@@ -217,10 +218,12 @@ proptest! {
         srgb in any::<bool>(),
         points in prop::collection::vec(vector(3.0), 2 * LANES),
         normals in prop::collection::vec(vector(1.0), 2 * LANES),
-        side in 0u32..2,
+        sides in prop::collection::vec(0u32..2, 2 * LANES),
+        uniform in any::<bool>(),
         eye in vector(8.0),
     ) {
         let (mut front, mut back) = (front, back);
+        let side = |i: usize| if uniform { sides[0] } else { sides[i] };
         front.shininess = shininess as f32;
         back.shininess = (shininess / 3) as f32;
         let lighting = Lighting {
@@ -231,7 +234,8 @@ proptest! {
         let ctx = ShadeContext::new(lighting, vec![MaterialPair { front, back }], srgb);
         let (pa, pb) = points.split_at(LANES);
         let (na, nb) = normals.split_at(LANES);
-        let (a, b) = (segment(pa, na, [side; LANES]), segment(pb, nb, [side; LANES]));
+        let a = segment(pa, na, std::array::from_fn(side));
+        let b = segment(pb, nb, std::array::from_fn(|i| side(LANES + i)));
         let simd = ctx.shade_pair(Kernel::Simd, &a, &b);
         lanes_within_one(&simd[0], &ctx.shade_segment(Kernel::Scalar, &a), "segment 0 ")?;
         lanes_within_one(&simd[1], &ctx.shade_segment(Kernel::Scalar, &b), "segment 1 ")?;
