@@ -27,12 +27,15 @@
 mod imp {
     use std::arch::x86_64::{
         __m512, _CMP_GT_OQ, _mm512_add_ps, _mm512_castps256_ps512, _mm512_castps512_ps256,
-        _mm512_cmp_ps_mask, _mm512_extractf32x8_ps, _mm512_fmadd_ps, _mm512_fmsub_ps,
-        _mm512_fnmadd_ps, _mm512_insertf32x8, _mm512_maskz_mul_ps, _mm512_max_ps, _mm512_min_ps,
-        _mm512_mul_ps, _mm512_rcp14_ps, _mm512_rsqrt14_ps, _mm512_set1_ps, _mm512_sub_ps,
+        _mm512_castsi512_si256, _mm512_cmp_ps_mask, _mm512_cvttps_epi32, _mm512_extractf32x8_ps,
+        _mm512_extracti32x8_epi32, _mm512_fmadd_ps, _mm512_fmsub_ps, _mm512_fnmadd_ps,
+        _mm512_insertf32x8, _mm512_maskz_mul_ps, _mm512_max_ps, _mm512_min_ps, _mm512_mul_ps,
+        _mm512_or_si512, _mm512_rcp14_ps, _mm512_rsqrt14_ps, _mm512_set1_epi32, _mm512_set1_ps,
+        _mm512_slli_epi32, _mm512_sub_ps,
     };
 
     use glam::Vec3;
+    use wide::bytemuck::cast;
 
     use super::Task;
     use crate::raster::Segment;
@@ -419,12 +422,35 @@ mod imp {
         {
             group1(one, l, pr, power, &at, &mut color);
         }
-        let [lo, hi] = split3(V3 {
+        let color = V3 {
             x: saturate(color.x),
             y: saturate(color.y),
             z: saturate(color.z),
-        });
-        [quantize8(lo, srgb), quantize8(hi, srgb)]
+        };
+        if srgb {
+            let [lo, hi] = split3(color);
+            return [quantize8(lo, srgb), quantize8(hi, srgb)];
+        }
+        pack16(color)
+    }
+
+    /// Linear colors in `[0, 1]` to packed pixels, as `quantize8` without sRGB:
+    /// `trunc(c * 255 + 0.5)` per channel (the same fused multiply-add), `r | g << 8 |
+    /// b << 16 | 255 << 24`.
+    #[target_feature(enable = "avx512f,avx512dq")]
+    #[inline]
+    fn pack16(c: V3) -> [[u32; LANES]; 2] {
+        let q = |v| _mm512_cvttps_epi32(_mm512_fmadd_ps(v, splat(255.0), splat(0.5)));
+        let rg = _mm512_or_si512(q(c.x), _mm512_slli_epi32::<8>(q(c.y)));
+        let ba = _mm512_or_si512(
+            _mm512_slli_epi32::<16>(q(c.z)),
+            _mm512_set1_epi32(0xff << 24),
+        );
+        let p = _mm512_or_si512(rg, ba);
+        [
+            cast(_mm512_castsi512_si256(p)),
+            cast(_mm512_extracti32x8_epi32::<1>(p)),
+        ]
     }
 }
 
