@@ -221,11 +221,9 @@ pub fn setup_chunk_into(
 ) {
     out.raster.clear();
     out.extra.clear();
-    out.raster.reserve(range.len());
     let mut stats = SetupStats::default();
     let mut rects = std::mem::take(&mut out.rects);
     rects.clear();
-    rects.reserve(range.len());
     let vx = src.vertices;
     let mut start = range.start;
     while start < range.end {
@@ -341,7 +339,8 @@ impl Setup8 {
     ) {
         let bit = 1u8 << k;
         // The set-up triangles leave the 2 MiB L2 (64 MB per 1M triangles): claim the line
-        // to be written ahead, so the store does not wait for the line to be read in.
+        // to be written ahead, so the store does not wait for the line to be read in (where
+        // the vector has the room: always from the second frame of a `Renderer` on).
         if let Some(ahead) = raster.spare_capacity_mut().get(WRITE_AHEAD) {
             crate::raster::prefetch_for_write(ahead);
         }
