@@ -363,7 +363,8 @@ impl Target<'_> {
 /// no branch on a block's coverage either: a masked depth test of an empty block writes
 /// nothing, and costs less than a branch that goes a different way for each small triangle);
 /// larger ones get, per row, the exact span where all three edge functions are non-negative,
-/// then full blocks with masked ends.
+/// then full blocks with masked ends (unless the tile's part of the box is entirely inside
+/// or entirely outside the triangle, tested at its four corners).
 #[inline(always)]
 pub fn raster_triangle<const COUNT: bool>(
     tile: &TileRectPx,
@@ -460,6 +461,31 @@ pub fn raster_triangle<const COUNT: bool>(
         return;
     }
     let edges = [Edge::new(tri, 0), Edge::new(tri, 1), Edge::new(tri, 2)];
+    // An edge function is affine, so over the (tile-clipped) box it is smallest at a corner:
+    // if every corner is outside one edge, no pixel is covered; if every corner is inside
+    // all three, every pixel is (a large triangle behind the scene, over most of its tiles).
+    let mut inside_all = true;
+    for e in &edges {
+        let at = |x: i32, y: i32| e.origin + e.step_x * i64::from(x) + e.step_y * i64::from(y);
+        let corners = [
+            at(x_start, y_start),
+            at(x_end, y_start),
+            at(x_start, y_end),
+            at(x_end, y_end),
+        ];
+        if corners.iter().all(|&v| v < 0) {
+            return;
+        }
+        inside_all &= corners.iter().all(|&v| v >= 0);
+    }
+    if inside_all {
+        for y in y_start..=y_end {
+            for bx in blocks(lo, hi) {
+                target.block::<COUNT>(y, bx, column_mask(bx, lo, hi));
+            }
+        }
+        return;
+    }
     let inv = edges.map(|e| e.inv_step_x());
     for y in y_start..=y_end {
         let (mut l, mut h) = (i64::from(x_start), i64::from(x_end));
