@@ -13,8 +13,10 @@ use std::path::Path;
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use specula::raster::TileBuffers;
-use specula::render::{RenderOptions, Renderer, StageTimes, prepare, setup_stage, vertex_stage};
+use specula::raster::{PlaneCache, TileBuffers};
+use specula::render::{
+    Isa, RenderOptions, Renderer, StageTimes, prepare, setup_stage, vertex_stage,
+};
 use specula::scene::Scene;
 use specula::shade::Kernel;
 
@@ -61,7 +63,8 @@ fn setup_bin(c: &mut Criterion) {
     g.finish();
 }
 
-/// Rasterizing every tile of the frame (depth test and triangle ids), one core.
+/// Rasterizing every tile of the frame (depth test and triangle ids), one core, compiled as a
+/// frame runs it (`Isa::Detect`).
 fn raster(c: &mut Criterion) {
     let mut g = c.benchmark_group("raster");
     g.sample_size(15).measurement_time(Duration::from_secs(4));
@@ -73,7 +76,7 @@ fn raster(c: &mut Criterion) {
         g.bench_function(name, |b| {
             b.iter(|| {
                 for t in 0..prepared.grid.len() {
-                    prepared.raster(t, &mut buffers);
+                    prepared.raster_as(Isa::Detect, t, &mut buffers);
                 }
                 buffers.depth[0]
             });
@@ -84,7 +87,7 @@ fn raster(c: &mut Criterion) {
 
 /// Resolving and shading every tile of a rasterized 1920x1080 frame (4 lights), one core:
 /// the scalar reference against the SIMD kernels (`simd`: 16 lanes where the CPU has
-/// AVX-512; `simd8`: 8 lanes).
+/// AVX-512; `simd8`: 8 lanes), compiled as a frame runs them (`Isa::Detect`).
 fn shade_frame(c: &mut Criterion) {
     let mut g = c.benchmark_group("shade_frame");
     g.sample_size(10).measurement_time(Duration::from_secs(5));
@@ -101,6 +104,7 @@ fn shade_frame(c: &mut Criterion) {
         (prepared.grid.width * prepared.grid.height) as u64,
     ));
     let mut rgb = vec![0u32; specula::raster::TILE_PIXELS];
+    let mut cache = PlaneCache::new();
     for (id, kernel) in [
         ("scalar", Kernel::Scalar),
         ("simd", Kernel::Simd),
@@ -110,7 +114,7 @@ fn shade_frame(c: &mut Criterion) {
             b.iter(|| {
                 let mut shaded = 0;
                 for (t, buf) in tiles.iter().enumerate() {
-                    shaded += prepared.shade(t, buf, kernel, &mut rgb);
+                    shaded += prepared.shade_as(Isa::Detect, t, buf, kernel, &mut rgb, &mut cache);
                 }
                 shaded
             });

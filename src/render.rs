@@ -329,6 +329,52 @@ impl Prepared {
         TileRectPx { x0, y0, w, h }
     }
 
+    /// Runs `task` compiled as `isa` selects (see [`Isa`]).
+    #[inline(always)]
+    fn run_as<T: Task>(&self, isa: Isa, task: T) -> T::Output {
+        match (isa, self.shade.avx512()) {
+            (Isa::Detect, Some(avx512)) => avx512.run(task),
+            _ => task.run(),
+        }
+    }
+
+    /// [`Prepared::raster`] compiled as `isa` selects: with [`Isa::Detect`], the code a
+    /// frame runs (for benchmarks of the stage).
+    pub fn raster_as(&self, isa: Isa, t: usize, buffers: &mut TileBuffers) {
+        self.run_as(
+            isa,
+            RasterTask {
+                prepared: self,
+                t,
+                buffers,
+            },
+        );
+    }
+
+    /// [`Prepared::shade_with`] compiled as `isa` selects: with [`Isa::Detect`], the code a
+    /// frame runs (for benchmarks of the stage).
+    pub fn shade_as(
+        &self,
+        isa: Isa,
+        t: usize,
+        buffers: &TileBuffers,
+        kernel: Kernel,
+        rgb: &mut [u32],
+        cache: &mut PlaneCache,
+    ) -> u64 {
+        self.run_as(
+            isa,
+            ShadeTask {
+                prepared: self,
+                t,
+                kernel,
+                buffers,
+                cache,
+                rgb,
+            },
+        )
+    }
+
     /// Rasterizes tile `t` into `buffers` (cleared first).
     #[inline(always)]
     pub fn raster(&self, t: usize, buffers: &mut TileBuffers) {
@@ -669,6 +715,42 @@ impl Task for TileTask<'_> {
     }
 }
 
+/// Rasterizing one tile.
+struct RasterTask<'a> {
+    prepared: &'a Prepared,
+    t: usize,
+    buffers: &'a mut TileBuffers,
+}
+
+impl Task for RasterTask<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run(self) {
+        self.prepared.raster(self.t, self.buffers);
+    }
+}
+
+/// Resolving and shading one rasterized tile: pixels shaded.
+struct ShadeTask<'a> {
+    prepared: &'a Prepared,
+    t: usize,
+    kernel: Kernel,
+    buffers: &'a TileBuffers,
+    cache: &'a mut PlaneCache,
+    rgb: &'a mut [u32],
+}
+
+impl Task for ShadeTask<'_> {
+    type Output = u64;
+
+    #[inline(always)]
+    fn run(self) -> u64 {
+        self.prepared
+            .shade_with(self.t, self.buffers, self.kernel, self.rgb, self.cache)
+    }
+}
+
 /// Per-tile counters.
 struct TileStats {
     shaded: u64,
@@ -785,10 +867,7 @@ fn render_tiles(
                     cache,
                     rgb,
                 };
-                let (shaded, raster, shade) = match (options.isa, prepared.shade.avx512()) {
-                    (Isa::Detect, Some(isa)) => isa.run(task),
-                    _ => task.run(),
-                };
+                let (shaded, raster, shade) = prepared.run_as(options.isa, task);
                 TileStats {
                     shaded,
                     raster,
