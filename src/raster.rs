@@ -478,19 +478,13 @@ pub fn raster_triangle<const COUNT: bool>(
         }
         inside_all &= corners.iter().all(|&v| v >= 0);
     }
-    if inside_all {
-        for y in y_start..=y_end {
-            for bx in blocks(lo, hi) {
-                target.block::<COUNT>(y, bx, column_mask(bx, lo, hi));
-            }
-        }
-        return;
-    }
     let inv = edges.map(|e| e.inv_step_x());
     for y in y_start..=y_end {
         let (mut l, mut h) = (i64::from(x_start), i64::from(x_end));
-        for (e, inv) in edges.iter().zip(inv) {
-            e.clip_span(inv, i64::from(y), &mut l, &mut h);
+        if !inside_all {
+            for (e, inv) in edges.iter().zip(inv) {
+                e.clip_span(inv, i64::from(y), &mut l, &mut h);
+            }
         }
         if l > h {
             continue;

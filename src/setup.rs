@@ -78,6 +78,13 @@ pub struct RasterTri {
 
 const _: () = assert!(size_of::<RasterTri>() == 64);
 
+/// The vertex order that makes a triangle's edge functions positive inside: vertices 1 and
+/// 2 swap for a front face (`area2 < 0`).
+#[inline(always)]
+fn edge_order(front: bool) -> [usize; 3] {
+    if front { [0, 2, 1] } else { [0, 1, 2] }
+}
+
 /// Whether the edge from a vertex to the next, with fixed-point deltas `(dx, dy)`, is a top
 /// or a left edge of a triangle whose edge functions are positive inside (y down): top is
 /// horizontal going right, left is going up.
@@ -88,6 +95,31 @@ pub fn is_top_left(dx: i32, dy: i32) -> bool {
 }
 
 impl RasterTri {
+    /// A set-up triangle from its fixed-point vertices in edge order (`x`, `y`), its depth
+    /// plane and its clamped box of pixel centers (non-negative), and the vertex references
+    /// `verts` in the input triangle's order, reordered here as `x` and `y` were: vertices 1
+    /// and 2 swap for a front face.
+    #[inline(always)]
+    fn set_up(
+        x: [i32; 3],
+        y: [i32; 3],
+        z: [f32; 3],
+        bbox: [i32; 4],
+        verts: [u32; 3],
+        front: bool,
+        tri: &InputTriangle,
+    ) -> Self {
+        Self {
+            x,
+            y,
+            z,
+            bbox: bbox.map(|v| v as u16),
+            verts: map3(edge_order(front), |i| verts[i]),
+            face: tri.face,
+            side: tri.object * 2 + u32::from(!front),
+        }
+    }
+
     /// True for a back face (clockwise on screen).
     #[must_use]
     pub fn is_back(&self) -> bool {
@@ -234,16 +266,19 @@ pub fn setup_chunk_into(
             object: 0,
         }; BATCH];
         let mut batch = Batch::default();
-        // Lanes inside the guard band (screen positions valid), and entirely outside.
+        // Lanes inside the guard band (screen positions valid), and entirely outside; the
+        // outcodes' union of each, for the clipper.
         let (mut inside, mut outside) = (0u8, 0u8);
+        let mut unions = [0u8; BATCH];
         for (k, slot) in tris.iter_mut().enumerate().take(n) {
             let tri = fetch(start + k);
             *slot = tri;
             let [i0, i1, i2] = map3(tri.verts, |i| i as usize);
             let codes = [vx.outcode[i0], vx.outcode[i1], vx.outcode[i2]];
+            unions[k] = codes[0] | codes[1] | codes[2];
             if codes[0] & codes[1] & codes[2] != 0 {
                 outside |= 1 << k;
-            } else if codes[0] | codes[1] | codes[2] == 0 {
+            } else if unions[k] == 0 {
                 inside |= 1 << k;
                 for (v, i) in [i0, i1, i2].into_iter().enumerate() {
                     let q = vx.screen[i];
@@ -274,7 +309,7 @@ pub fn setup_chunk_into(
                     &mut rects,
                 );
             } else {
-                clip_and_setup(ctx, src, tri, &mut stats, out, &mut rects);
+                clip_and_setup(ctx, src, tri, unions[k], &mut stats, out, &mut rects);
             }
         }
         start += n;
@@ -356,18 +391,16 @@ impl Setup8 {
         if self.covers & bit == 0 {
             return;
         }
-        let front = self.front & bit != 0;
-        let order = if front { [0, 2, 1] } else { [0, 1, 2] };
         let bbox = [0, 1, 2, 3].map(|i| self.bbox[i][k]);
-        raster.push(RasterTri {
-            x: map3([0, 1, 2], |v| self.x[v][k]),
-            y: map3([0, 1, 2], |v| self.y[v][k]),
-            z: map3([0, 1, 2], |i| self.z[i][k]),
-            bbox: bbox.map(|v| v as u16),
-            verts: map3(order, |i| tri.verts[i]),
-            face: tri.face,
-            side: tri.object * 2 + u32::from(!front),
-        });
+        raster.push(RasterTri::set_up(
+            map3([0, 1, 2], |v| self.x[v][k]),
+            map3([0, 1, 2], |v| self.y[v][k]),
+            map3([0, 1, 2], |i| self.z[i][k]),
+            bbox,
+            tri.verts,
+            self.front & bit != 0,
+            tri,
+        ));
         rects.push(grid.tiles_of(bbox));
     }
 }
@@ -442,20 +475,20 @@ fn setup8(ctx: &SetupContext, b: &Batch) -> Setup8 {
     }
 }
 
-/// Clips an input triangle that crosses a clipping plane (or has a non-finite vertex) and
-/// sets up the triangles of the clipped polygon.
+/// Clips an input triangle that crosses a clipping plane (or has a non-finite vertex), whose
+/// vertices' outcodes have the union `union`, and sets up the triangles of the clipped
+/// polygon.
 #[inline(never)]
 fn clip_and_setup(
     ctx: &SetupContext,
     src: &VertexSource,
     tri: &InputTriangle,
+    union: u8,
     stats: &mut SetupStats,
     out: &mut SetupChunk,
     rects: &mut Vec<TileRect>,
 ) {
     let vx = src.vertices;
-    let [i0, i1, i2] = map3(tri.verts, |i| i as usize);
-    let union = vx.outcode[i0] | vx.outcode[i1] | vx.outcode[i2];
     stats.clipped += 1;
     let cv = map3(tri.verts, |i| {
         let i = i as usize;
@@ -566,8 +599,7 @@ fn setup_one(
     }
     stats.drawn += 1;
     // Order the vertices so that area2 > 0 (edge functions positive inside).
-    let order = if front { [0, 2, 1] } else { [0, 1, 2] };
-    let v = map3(order, |i| s[i]);
+    let v = map3(edge_order(front), |i| s[i]);
     let (fx, fy) = (map3(v, |q| q.x), map3(v, |q| q.y));
     let (xs, ys) = (map3(fx, Fixed::raw), map3(fy, Fixed::raw));
 
@@ -589,15 +621,8 @@ fn setup_one(
         pixels(xs[1], ys[1]),
         pixels(xs[2], ys[2]),
     ]);
-    raster.push(RasterTri {
-        x: xs,
-        y: ys,
-        z: plane(map3(v, |q| q.z), g),
-        bbox: bbox.map(|v| v as u16),
-        verts: map3(order, |i| verts[i]),
-        face: tri.face,
-        side: tri.object * 2 + u32::from(!front),
-    });
+    let z = plane(map3(v, |q| q.z), g);
+    raster.push(RasterTri::set_up(xs, ys, z, bbox, verts, front, tri));
     rects.push(ctx.grid.tiles_of(bbox));
 }
 
