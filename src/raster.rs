@@ -323,7 +323,11 @@ fn column_mask(bx: usize, lo: usize, hi: usize) -> u8 {
 /// What every path needs to write one triangle's fragments into the tile.
 struct Target<'a> {
     tile: &'a TileRectPx,
-    buf: &'a mut TileBuffers,
+    /// The tile's depth and id buffers, as arrays: their pointers and length stay in
+    /// registers across the blocks' stores.
+    depth: &'a mut [f32; TILE_PIXELS],
+    ids: &'a mut [u32; TILE_PIXELS],
+    coverage: Option<&'a mut [u16]>,
     id: u32,
     /// Depth plane: `z = z_row(y) + zx ((x + 0.5) - ox)`, `z_row = z0 + zy ((y + 0.5) - oy)`.
     z0: f32,
@@ -340,7 +344,7 @@ impl Target<'_> {
     fn block<const COUNT: bool>(&mut self, y: i32, bx: usize, mask: u8) {
         let iota = F32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
         let row = (y as usize - self.tile.y0) * TILE_SIZE + bx;
-        if COUNT && let Some(c) = &mut self.buf.coverage {
+        if COUNT && let Some(c) = &mut self.coverage {
             for k in 0..LANES {
                 if mask & (1 << k) != 0 {
                     c[row + k] = c[row + k].saturating_add(1);
@@ -351,7 +355,7 @@ impl Target<'_> {
         let x = (self.tile.x0 + bx) as f32;
         let xs = ((F32x8::splat(x) + iota) + F32x8::splat(0.5)) - F32x8::splat(self.ox);
         let z = F32x8::splat(z_row) + F32x8::splat(self.zx) * xs;
-        depth_test8_masked(&mut self.buf.depth, &mut self.buf.id, row, z, self.id, mask);
+        depth_test8_masked(self.depth, self.ids, row, z, self.id, mask);
     }
 }
 
@@ -381,9 +385,17 @@ pub fn raster_triangle<const COUNT: bool>(
         return;
     }
     let [z0, zx, zy] = tri.z;
+    let (Ok(depth), Ok(ids)) = (
+        <&mut [f32; TILE_PIXELS]>::try_from(buf.depth.as_mut_slice()),
+        <&mut [u32; TILE_PIXELS]>::try_from(buf.id.as_mut_slice()),
+    ) else {
+        return;
+    };
     let mut target = Target {
         tile,
-        buf,
+        depth,
+        ids,
+        coverage: buf.coverage.as_deref_mut(),
         id,
         z0,
         zx,
@@ -618,6 +630,16 @@ pub struct Segment {
     pub b: Vec3x8,
     /// Side id (`object * 2 + back`) per lane.
     pub sides: [u32; LANES],
+}
+
+impl Segment {
+    /// No pixel covered.
+    pub const EMPTY: Self = Self {
+        mask: 0,
+        a: Vec3x8::ZERO,
+        b: Vec3x8::ZERO,
+        sides: [0; LANES],
+    };
 }
 
 /// Resolves the 8 pixels of tile row `y` starting at tile column `x` (a multiple of 8):

@@ -423,29 +423,35 @@ impl Prepared {
             ShadingMode::Phong => self.shade.shade_segment(kernel, seg),
             ShadingMode::Gouraud | ShadingMode::Flat => self.shade.color_segment(kernel, seg),
         };
+        // Per row: first every segment resolved, then every pair shaded. The resolves are
+        // short dependent load chains; apart from the kernel's long code they overlap each
+        // other.
+        let mut segs = [Segment::EMPTY; TILE_SIZE / LANES];
         for (y, row) in rgb.chunks_exact_mut(TILE_SIZE).enumerate() {
             let (inside, outside) = row.split_at_mut(if y < rect.h { rect.w } else { 0 });
             outside.fill(self.background);
-            for (x, pair) in (0..).step_by(2 * LANES).zip(inside.chunks_mut(2 * LANES)) {
+            let count = inside.len().div_ceil(LANES);
+            let mut present = 0u32;
+            for (k, seg) in segs[..count].iter_mut().enumerate() {
+                if let Some(s) = resolve_segment(&rect, buffers, &src, cache, k * LANES, y) {
+                    *seg = s;
+                    present |= 1 << k;
+                }
+            }
+            for (k, pair) in inside.chunks_mut(2 * LANES).enumerate() {
                 let (first, second) = pair.split_at_mut(LANES.min(pair.len()));
-                let a = resolve_segment(&rect, buffers, &src, cache, x, y);
-                let b = if second.is_empty() {
-                    None
-                } else {
-                    resolve_segment(&rect, buffers, &src, cache, x + LANES, y)
-                };
-                match (a, b) {
-                    (Some(a), Some(b)) if self.mode == ShadingMode::Phong => {
-                        let [ca, cb] = self.shade.shade_pair(kernel, &a, &b);
-                        shaded += write(first, &a, ca) + write(second, &b, cb);
-                    }
-                    (a, b) => {
-                        for (out, seg) in [(first, a), (second, b)] {
-                            match seg {
-                                Some(seg) => shaded += write(out, &seg, shade_one(&seg)),
-                                None => out.fill(self.background),
-                            }
-                        }
+                let (a, b) = (&segs[2 * k], &segs[(2 * k + 1).min(segs.len() - 1)]);
+                let (has_a, has_b) = (present & (1 << (2 * k)) != 0, present & (2 << (2 * k)) != 0);
+                if has_a && has_b && self.mode == ShadingMode::Phong {
+                    let [ca, cb] = self.shade.shade_pair(kernel, a, b);
+                    shaded += write(first, a, ca) + write(second, b, cb);
+                    continue;
+                }
+                for (out, seg, has) in [(first, a, has_a), (second, b, has_b)] {
+                    if has {
+                        shaded += write(out, seg, shade_one(seg));
+                    } else {
+                        out.fill(self.background);
                     }
                 }
             }
