@@ -117,6 +117,15 @@ fn prefetch<T>(r: &T) {
     let _ = r;
 }
 
+/// Like [`prefetch`], toward L2 only.
+#[inline(always)]
+fn prefetch_l2<T>(r: &T) {
+    #[cfg(target_arch = "x86_64")]
+    prefetch_hint::<{ std::arch::x86_64::_MM_HINT_T1 }, T>(r);
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = r;
+}
+
 /// Like [`prefetch`], but for writing: the lines arrive owned (`prefetchw`), so that the
 /// first store to each does not wait for it. `r` may be uninitialized memory.
 #[inline(always)]
@@ -152,6 +161,7 @@ pub fn raster_tile(
     tile_index: usize,
     chunks: &[SetupChunk],
     buf: &mut TileBuffers,
+    shading: Option<&SurfaceSource>,
 ) {
     for (c, chunk) in chunks.iter().enumerate() {
         let list = chunk.bins.tile(tile_index);
@@ -165,6 +175,10 @@ pub fn raster_tile(
                 raster_triangle::<true>(tile, tri, id, buf);
             } else {
                 raster_triangle::<false>(tile, tri, id, buf);
+            }
+            // Every triangle's, won or not: tracking the depth tests' wins cost more.
+            if let Some(src) = shading {
+                src.prefetch_attributes(tri);
             }
         }
     }
@@ -541,6 +555,28 @@ impl SurfaceSource<'_> {
             ],
             with_a,
         )
+    }
+
+    /// Asks for the cache lines of the attributes that [`SurfaceSource::shade_tri`] reads for
+    /// `tri`'s vertices (not its clipped ones), toward L2.
+    #[inline(always)]
+    pub fn prefetch_attributes(&self, tri: &RasterTri) {
+        if self.faces.is_some() {
+            return;
+        }
+        let v = &self.vertices;
+        for r in tri.verts {
+            let i = r as usize;
+            if let (Some(s), Some(b)) = (v.vertices.screen.get(i), v.b.get(i)) {
+                prefetch_l2(s);
+                prefetch_l2(b);
+                if self.rays.is_none()
+                    && let Some(a) = v.a.get(i)
+                {
+                    prefetch_l2(a);
+                }
+            }
+        }
     }
 
     /// Flat shading: the color of the side of `tri` that is seen (`None` when the mode is not

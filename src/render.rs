@@ -379,7 +379,8 @@ impl Prepared {
     #[inline(always)]
     pub fn raster(&self, t: usize, buffers: &mut TileBuffers) {
         buffers.clear();
-        raster_tile(&self.tile_rect(t), t, &self.chunks, buffers);
+        let src = self.source();
+        raster_tile(&self.tile_rect(t), t, &self.chunks, buffers, Some(&src));
     }
 
     /// Resolves and shades rasterized tile `t` into its RGB block (`TILE_SIZE` per row),
