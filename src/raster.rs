@@ -794,8 +794,10 @@ mod tests {
         let copy = tris.clone();
         for t in &tris {
             prefetch(t);
+            prefetch_l2(t);
         }
         prefetch(&tris[2].side);
+        prefetch_l2(&tris[2].side);
         assert_eq!(tris, copy);
     }
 
