@@ -404,8 +404,7 @@ impl Prepared {
         let src = self.source();
         cache.clear();
         let mut shaded = 0u64;
-        // Two segments at a time: resolve, shade (together on 16 lanes where the kernel can),
-        // write (background where nothing was drawn).
+        // A segment's pixels written (background where nothing was drawn).
         let write = |out: &mut [u32], seg: &Segment, c: [u32; LANES]| {
             if seg.mask == 0xff && out.len() == LANES {
                 out.copy_from_slice(&c);
@@ -424,9 +423,9 @@ impl Prepared {
             ShadingMode::Phong => self.shade.shade_segment(kernel, seg),
             ShadingMode::Gouraud | ShadingMode::Flat => self.shade.color_segment(kernel, seg),
         };
-        // Per row: first every segment resolved, then every pair shaded. The resolves are
-        // short dependent load chains; apart from the kernel's long code they overlap each
-        // other.
+        // Per row: first every segment resolved, then the segments shaded in pairs (together
+        // on 16 lanes where the kernel can). The resolves are short dependent load chains;
+        // away from the kernel's long code they overlap each other.
         let mut segs = [Segment::EMPTY; TILE_SIZE / LANES];
         for (y, row) in rgb.chunks_exact_mut(TILE_SIZE).enumerate() {
             let (inside, outside) = row.split_at_mut(if y < rect.h { rect.w } else { 0 });
