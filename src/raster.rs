@@ -154,7 +154,9 @@ fn prefetch_hint<const H: i32, T>(r: &T) {
     }
 }
 
-/// Rasterizes every triangle binned into this tile, chunk after chunk, in order.
+/// Rasterizes every triangle binned into this tile, chunk after chunk, in order. With
+/// `shading`, each triangle's vertex attributes are prefetched toward L2 for the resolve that
+/// follows ([`SurfaceSource::prefetch_attributes`]); `None` rasterizes without the hints.
 #[inline(always)]
 pub fn raster_tile(
     tile: &TileRectPx,
