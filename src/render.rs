@@ -425,7 +425,9 @@ impl Prepared {
         };
         // Per row: first every segment resolved, then the segments shaded in pairs (together
         // on 16 lanes where the kernel can). The resolves are short dependent load chains;
-        // away from the kernel's long code they overlap each other.
+        // away from the kernel's long code they overlap each other. Which segments hold a
+        // covered pixel is a bit each: an array of `Option<Segment>` copied each resolved segment
+        // once more (4% more instructions in a whole 10k run under callgrind).
         let mut segs = [Segment::EMPTY; TILE_SIZE / LANES];
         for (y, row) in rgb.chunks_exact_mut(TILE_SIZE).enumerate() {
             let (inside, outside) = row.split_at_mut(if y < rect.h { rect.w } else { 0 });
