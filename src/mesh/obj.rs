@@ -4,13 +4,14 @@
 //!
 //! - `v x y z [w]`: a position; exactly 3 or 4 finite numbers, `w` is checked and ignored.
 //! - `vn x y z`: a normal; exactly 3 finite numbers, not all zero; normalized (in f64).
+//! - `vt u [v [w]]`: a texture coordinate; 1 to 3 finite numbers, checked and ignored.
 //! - `f c1 c2 c3 ...`: a polygon of at least 3 corners, each `v`, `v/vt`, `v//vn` or
 //!   `v/vt/vn`. Indices are 1-based; a positive index may refer to an element defined
 //!   anywhere in the file (checked after the whole file is read, reported with the face's
 //!   line); a negative index counts back from the last element defined so far (`-1` is the
 //!   latest). Texture indices (`vt`) are checked the same way and then ignored. Within one
 //!   face either every corner has a `vn` or none has.
-//! - Ignored: `vt`, `vp`, `o`, `g`, `s`, `mtllib`, `usemtl`, `l`, `p`, comments (`#` to the end
+//! - Ignored: `vp`, `o`, `g`, `s`, `mtllib`, `usemtl`, `l`, `p`, comments (`#` to the end
 //!   of the line) and blank lines. Several objects or groups are concatenated into one mesh.
 //! - Any other statement is an error: "unsupported OBJ statement `xyz`".
 //!
@@ -232,7 +233,19 @@ pub fn parse_obj(text: &str, mode: NormalsMode) -> Result<Mesh, ObjError> {
                 normals.push(n.as_vec3());
                 counts.normals += 1;
             }
-            "vt" => counts.texcoords += 1,
+            "vt" => {
+                // Checked like `v` and `vn`, then ignored (specula has no textures).
+                if args.is_empty() || args.len() > 3 {
+                    return Err(err(format!(
+                        "`vt` needs 1 to 3 numbers u [v [w]], found {} value(s)",
+                        args.len()
+                    )));
+                }
+                for (token, axis) in args.iter().zip(["u", "v", "w"]) {
+                    number(token, "vt", axis).map_err(err)?;
+                }
+                counts.texcoords += 1;
+            }
             "f" => {
                 if args.len() < 3 {
                     return Err(err(format!(
@@ -762,12 +775,34 @@ mod tests {
             ("vn 0 -inf 0\n", 1, "not finite"),
             ("# c\nvn 0 0 0\n", 2, "zero length"),
             ("vn 0.0 -0.0 0e5\n", 1, "zero length"),
+            (
+                "v 0 0 0\nvt\n",
+                2,
+                "`vt` needs 1 to 3 numbers u [v [w]], found 0",
+            ),
+            ("vt 0 0 0 0\n", 1, "found 4"),
+            ("vt 0.5 x\n", 1, "`vt` v coordinate `x` is not a number"),
+            ("vt 0 0 nan\n", 1, "`vt` w coordinate `nan` is not finite"),
         ];
         for &(text, line, needle) in cases {
             let (got, message) = error_line(text);
             assert_eq!(got, line, "{text:?}: {message}");
             assert!(message.contains(needle), "{text:?}: {message}");
         }
+    }
+
+    #[test]
+    fn texture_coordinates_of_one_to_three_numbers_are_read_and_ignored() {
+        let texcoords = "vt 0.5\nvt 0 1\nvt 1 1 0\n";
+        let mesh = parse(&format!("{SQUARE}{texcoords}f 1/1 2/2 3/3\n"));
+        assert_eq!(mesh.triangles, vec![[0, 1, 2]]);
+        // The indices still count them: a fourth texture coordinate does not exist.
+        let (line, message) = error_line(&format!("{SQUARE}{texcoords}f 1/1 2/2 3/4\n"));
+        assert_eq!(line, 8, "{message}");
+        assert!(
+            message.contains("texture coordinate index 4 is out of range"),
+            "{message}"
+        );
     }
 
     #[test]
