@@ -44,12 +44,14 @@ pub struct TileRectPx {
 }
 
 /// The tile-local buffers. Pixel `(x, y)` of the tile is at index `y * TILE_SIZE + x`.
+/// Depth and ids are fixed-size arrays, so that the rasterizer holds them as such (their
+/// pointers stay in registers across its stores) without checking their length.
 #[derive(Clone, Debug)]
 pub struct TileBuffers {
     /// Depth, `1.0` where nothing was drawn.
-    pub depth: Vec<f32>,
+    pub depth: Box<[f32; TILE_PIXELS]>,
     /// Triangle id of the nearest fragment, [`NO_TRIANGLE`] where nothing was drawn.
-    pub id: Vec<u32>,
+    pub id: Box<[u32; TILE_PIXELS]>,
     /// Debug coverage counts (every fragment inside a triangle, depth test or not), when
     /// enabled.
     pub coverage: Option<Vec<u16>>,
@@ -60,8 +62,8 @@ impl TileBuffers {
     #[must_use]
     pub fn new(count_coverage: bool) -> Self {
         Self {
-            depth: vec![1.0; TILE_PIXELS],
-            id: vec![NO_TRIANGLE; TILE_PIXELS],
+            depth: Box::new([1.0; TILE_PIXELS]),
+            id: Box::new([NO_TRIANGLE; TILE_PIXELS]),
             coverage: count_coverage.then(|| vec![0; TILE_PIXELS]),
         }
     }
@@ -339,7 +341,7 @@ fn column_mask(bx: usize, lo: usize, hi: usize) -> u8 {
 /// What every path needs to write one triangle's fragments into the tile.
 struct Target<'a> {
     tile: &'a TileRectPx,
-    /// The tile's depth and id buffers, as arrays: their pointers and length stay in
+    /// The tile's depth and id buffers ([`TileBuffers`]), as arrays: their pointers stay in
     /// registers across the blocks' stores.
     depth: &'a mut [f32; TILE_PIXELS],
     ids: &'a mut [u32; TILE_PIXELS],
@@ -401,16 +403,10 @@ pub fn raster_triangle<const COUNT: bool>(
         return;
     }
     let [z0, zx, zy] = tri.z;
-    let (Ok(depth), Ok(ids)) = (
-        <&mut [f32; TILE_PIXELS]>::try_from(buf.depth.as_mut_slice()),
-        <&mut [u32; TILE_PIXELS]>::try_from(buf.id.as_mut_slice()),
-    ) else {
-        return;
-    };
     let mut target = Target {
         tile,
-        depth,
-        ids,
+        depth: &mut buf.depth,
+        ids: &mut buf.id,
         coverage: buf.coverage.as_deref_mut(),
         id,
         z0,
