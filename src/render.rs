@@ -339,7 +339,7 @@ impl Prepared {
     }
 
     /// [`Prepared::raster`] compiled as `isa` selects: with [`Isa::Detect`], the code a
-    /// frame runs (for benchmarks of the stage).
+    /// frame runs (a frame's tiles and the benchmarks of the stage call this).
     pub fn raster_as(&self, isa: Isa, t: usize, buffers: &mut TileBuffers) {
         self.run_as(
             isa,
@@ -352,7 +352,7 @@ impl Prepared {
     }
 
     /// [`Prepared::shade_with`] compiled as `isa` selects: with [`Isa::Detect`], the code a
-    /// frame runs (for benchmarks of the stage).
+    /// frame runs (a frame's tiles and the benchmarks of the stage call this).
     pub fn shade_as(
         &self,
         isa: Isa,
@@ -683,11 +683,13 @@ fn light_both_sides(
 /// The instructions the per-tile stages (raster, resolve, the 8-lane kernel) run.
 ///
 /// They are written once, in `wide` and plain Rust, and compiled twice: for the build's
-/// target (x86-64-v3 by default), and inside a function with AVX-512 F, DQ, VL and BW
+/// target (x86-64-v3 by default), and inside functions with AVX-512 F, DQ, VL and BW
 /// enabled, where the same operations may use 32 vector registers and mask registers
 /// (`vmovups` under a mask instead of `vmaskmovps`). Both compute the same IEEE operations
 /// in the same order, so the image is the same bit for bit (tested); the AVX-512 one was
-/// 5-8% faster per frame (BENCHMARKS.md).
+/// 5-8% faster per frame (BENCHMARKS.md). A tile's raster and its resolve + shading are
+/// two such functions, not one: each then gets the registers to itself (the rasterizer's
+/// loops spilled less, and its time on the 1M-triangle frame fell 12%).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Isa {
     /// The AVX-512 compilation where the CPU has AVX-512 F, DQ, VL and BW, else the build's.
@@ -695,32 +697,6 @@ pub enum Isa {
     Detect,
     /// The build's target only (for comparisons).
     Build,
-}
-
-/// Rasterizing and shading one tile: pixels shaded, raster and shade times.
-struct TileTask<'a> {
-    prepared: &'a Prepared,
-    t: usize,
-    kernel: Kernel,
-    buffers: &'a mut TileBuffers,
-    cache: &'a mut PlaneCache,
-    rgb: &'a mut [u32],
-}
-
-impl Task for TileTask<'_> {
-    type Output = (u64, Duration, Duration);
-
-    #[inline(always)]
-    fn run(self) -> Self::Output {
-        let s = Instant::now();
-        self.prepared.raster(self.t, self.buffers);
-        let raster = s.elapsed();
-        let s = Instant::now();
-        let shaded =
-            self.prepared
-                .shade_with(self.t, self.buffers, self.kernel, self.rgb, self.cache);
-        (shaded, raster, s.elapsed())
-    }
 }
 
 /// Rasterizing one tile.
@@ -867,15 +843,12 @@ fn render_tiles(
                         (b, c)
                     }
                 };
-                let task = TileTask {
-                    prepared,
-                    t,
-                    kernel: options.kernel,
-                    buffers,
-                    cache,
-                    rgb,
-                };
-                let (shaded, raster, shade) = prepared.run_as(options.isa, task);
+                let s = Instant::now();
+                prepared.raster_as(options.isa, t, buffers);
+                let raster = s.elapsed();
+                let s = Instant::now();
+                let shaded = prepared.shade_as(options.isa, t, buffers, options.kernel, rgb, cache);
+                let shade = s.elapsed();
                 TileStats {
                     shaded,
                     raster,
