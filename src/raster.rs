@@ -25,7 +25,9 @@ use crate::fixed::{FIXED_HALF, FIXED_ONE};
 use crate::setup::{
     LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, ShadeTri, VertexSource, is_top_left,
 };
-use crate::simd::{EdgeSteps, F32x8, LANES, Mask8, Vec3x8, depth_test8_masked, lanes_not_equal};
+use crate::simd::{
+    EdgeBlock, EdgeSteps, F32x8, LANES, Mask8, Vec3x8, depth_test8, lanes_not_equal,
+};
 
 /// Pixels of a full tile.
 pub const TILE_PIXELS: usize = TILE_SIZE * TILE_SIZE;
@@ -357,14 +359,21 @@ struct Target<'a> {
 
 impl Target<'_> {
     /// Depth-tests the lanes `mask` of tile row `y` (absolute), block at tile column `bx`.
-    /// Every path computes a pixel's depth with this one formula.
     #[inline(always)]
     fn block<const COUNT: bool>(&mut self, y: i32, bx: usize, mask: u8) {
+        self.block_mask::<COUNT>(y, bx, Mask8::from_bits(mask));
+    }
+
+    /// [`Target::block`] with the lanes as a vector mask. Every path computes a pixel's depth
+    /// with this one formula.
+    #[inline(always)]
+    fn block_mask<const COUNT: bool>(&mut self, y: i32, bx: usize, mask: Mask8) {
         let iota = F32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
         let row = (y as usize - self.tile.y0) * TILE_SIZE + bx;
         if COUNT && let Some(c) = &mut self.coverage {
+            let bits = mask.bits();
             for k in 0..LANES {
-                if mask & (1 << k) != 0 {
+                if bits & (1 << k) != 0 {
                     c[row + k] = c[row + k].saturating_add(1);
                 }
             }
@@ -373,7 +382,7 @@ impl Target<'_> {
         let x = (self.tile.x0 + bx) as f32;
         let xs = ((F32x8::splat(x) + iota) + F32x8::splat(0.5)) - F32x8::splat(self.ox);
         let z = F32x8::splat(z_row) + F32x8::splat(self.zx) * xs;
-        depth_test8_masked(self.depth, self.ids, row, z, self.id, mask);
+        depth_test8(self.depth, self.ids, row, z, self.id, mask);
     }
 }
 
@@ -422,65 +431,56 @@ pub fn raster_triangle<const COUNT: bool>(
         let first = blocks(lo, hi).next().unwrap_or(lo);
         let edges = SmallEdges::new(tri, (tile.x0 + first) as i32, y_start);
         let steps = EdgeSteps::new(edges.step_x);
-        let step8 = edges.step_x.map(|s| s * LANES as i32);
-        let step_y = edges.step_y;
+        let step8 = EdgeBlock::delta(edges.step_x.map(|s| s * LANES as i32));
+        let step_y = EdgeBlock::delta(edges.step_y);
+        // The edges at the first block of the current row, as vectors: stepped by whole
+        // vectors, and the coverage stays a vector mask to the depth test's store.
+        let mut row = EdgeBlock::new(edges.at, &steps);
         if hi - lo < LANES {
             // One block per row (most triangles of a finely tessellated mesh).
-            let columns = column_mask(first, lo, hi);
-            let mut e = edges.at;
+            let columns = Mask8::from_bits(column_mask(first, lo, hi));
             for y in y_start..=y_end {
                 // No branch on the mask: an empty row's masked test writes nothing, and costs
                 // less than the misprediction of a branch whose outcome differs per triangle.
-                target.block::<COUNT>(y, first, steps.coverage(e) & columns);
-                for i in 0..3 {
-                    e[i] += step_y[i];
-                }
+                target.block_mask::<COUNT>(y, first, row.covered() & columns);
+                row.step(&step_y);
             }
             return;
         }
-        let mut columns = [0u8; TILE_SIZE / LANES];
+        let mut columns = [Mask8::all_false(); TILE_SIZE / LANES];
         let mut n = 0;
         for (m, bx) in columns.iter_mut().zip(blocks(lo, hi)) {
-            *m = column_mask(bx, lo, hi);
+            *m = Mask8::from_bits(column_mask(bx, lo, hi));
             n += 1;
         }
-        let mut e_row = edges.at;
         if n <= BRANCHLESS_BLOCKS {
             // Narrow: every block of every row, unconditionally (as in the one-block case).
             for y in y_start..=y_end {
-                let mut e = e_row;
+                let mut e = row;
                 for (k, &columns) in columns[..n].iter().enumerate() {
-                    target.block::<COUNT>(y, first + k * LANES, steps.coverage(e) & columns);
-                    for i in 0..3 {
-                        e[i] += step8[i];
-                    }
+                    target.block_mask::<COUNT>(y, first + k * LANES, e.covered() & columns);
+                    e.step(&step8);
                 }
-                for i in 0..3 {
-                    e_row[i] += step_y[i];
-                }
+                row.step(&step_y);
             }
             return;
         }
         for y in y_start..=y_end {
-            let mut e = e_row;
+            let mut e = row;
             // A row of a triangle is one span: after covered blocks, the first empty block
             // ends the row.
             let mut inside = false;
             for (k, &columns) in columns[..n].iter().enumerate() {
-                let mask = steps.coverage(e) & columns;
-                if mask != 0 {
-                    target.block::<COUNT>(y, first + k * LANES, mask);
+                let mask = e.covered() & columns;
+                if mask.any() {
+                    target.block_mask::<COUNT>(y, first + k * LANES, mask);
                     inside = true;
                 } else if inside {
                     break;
                 }
-                for i in 0..3 {
-                    e[i] += step8[i];
-                }
+                e.step(&step8);
             }
-            for i in 0..3 {
-                e_row[i] += step_y[i];
-            }
+            row.step(&step_y);
         }
         return;
     }

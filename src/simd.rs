@@ -366,7 +366,7 @@ impl Power {
 }
 
 /// The per-lane offsets `k * step[i]` (`k = 0..8`) of three edge functions, formed once per
-/// triangle so that each 8-pixel coverage test is three adds, an OR and a sign mask.
+/// triangle for [`EdgeBlock::new`].
 #[derive(Clone, Copy, Debug)]
 pub struct EdgeSteps([i32x8; 3]);
 
@@ -378,15 +378,50 @@ impl EdgeSteps {
         let iota = i32x8::new([0, 1, 2, 3, 4, 5, 6, 7]);
         Self(step.map(|s| iota * i32x8::splat(s)))
     }
+}
 
-    /// Bit `k` set where all three `e[i] + k * step[i]` are `>= 0`.
+/// The three edge functions of a triangle at the 8 pixels of one block, stepped by whole
+/// vectors from block to block and from row to row (the same integers as stepping scalar
+/// values and adding the offsets: i32 additions commute), with no per-block broadcast: each 8-pixel coverage test is an OR and a compare, and the coverage
+/// stays a vector mask up to the depth test's store.
+#[derive(Clone, Copy, Debug)]
+pub struct EdgeBlock([i32x8; 3]);
+
+impl EdgeBlock {
+    /// The values `e[i] + k * step[i]` at the lanes `k` of a block whose first pixel has the
+    /// values `e` (`step` as given to [`EdgeSteps::new`]).
     #[inline(always)]
     #[must_use]
-    pub fn coverage(&self, e: [i32; 3]) -> u8 {
-        let v = |i: usize| i32x8::splat(e[i]) + self.0[i];
-        let any_negative = v(0) | v(1) | v(2);
-        // The sign bits of the OR: set where some edge is negative.
-        !(wide::bytemuck::cast::<i32x8, f32x8>(any_negative).to_bitmask() as u8)
+    pub fn new(e: [i32; 3], step: &EdgeSteps) -> Self {
+        let [s0, s1, s2] = step.0;
+        Self([
+            i32x8::splat(e[0]) + s0,
+            i32x8::splat(e[1]) + s1,
+            i32x8::splat(e[2]) + s2,
+        ])
+    }
+
+    /// The same increments `d[i]` in every lane, for stepping by rows or blocks.
+    #[inline(always)]
+    #[must_use]
+    pub fn delta(d: [i32; 3]) -> [i32x8; 3] {
+        d.map(i32x8::splat)
+    }
+
+    /// Adds `d` (from [`EdgeBlock::delta`]) to every edge.
+    #[inline(always)]
+    pub fn step(&mut self, d: &[i32x8; 3]) {
+        for (e, d) in self.0.iter_mut().zip(d) {
+            *e += *d;
+        }
+    }
+
+    /// The lanes where all three edge functions are `>= 0`.
+    #[inline(always)]
+    #[must_use]
+    pub fn covered(&self) -> Mask8 {
+        let any_negative = self.0[0] | self.0[1] | self.0[2];
+        Mask8(wide::bytemuck::cast(any_negative.simd_gt(i32x8::splat(-1))))
     }
 }
 
@@ -402,6 +437,19 @@ pub fn depth_test8_masked(
     id: u32,
     mask: u8,
 ) {
+    depth_test8(depth, ids, start, z, id, Mask8::from_bits(mask));
+}
+
+/// [`depth_test8_masked`] with the lanes as a vector mask.
+#[inline(always)]
+pub fn depth_test8(
+    depth: &mut [f32],
+    ids: &mut [u32],
+    start: usize,
+    z: F32x8,
+    id: u32,
+    mask: Mask8,
+) {
     let (Some(d), Some(t)) = (
         depth.get_mut(start..start + LANES),
         ids.get_mut(start..start + LANES),
@@ -415,7 +463,7 @@ pub fn depth_test8_masked(
         return;
     };
     let old = f32x8::new(*d);
-    let closer = z.0.simd_lt(old) & Mask8::from_bits(mask).0;
+    let closer = z.0.simd_lt(old) & mask.0;
     *d = closer.select(z.0, old).to_array();
     let old_ids: f32x8 = wide::bytemuck::cast(wide::u32x8::new(*t));
     let new_ids: f32x8 = wide::bytemuck::cast(wide::u32x8::splat(id));
@@ -876,11 +924,15 @@ mod tests {
         let q = lanes(|i| [0.0, 0.5, 1.0, 2.0, -1.0, 127.4 / 255.0, 0.999, 0.002][i]).to_u8();
         assert_eq!(q, [0, 128, 255, 255, 0, 127, 255, 1]);
         assert_eq!(lanes_not_equal(&[7, 9, 9, 7, 7, 7, 7, 1], 7), 0b1000_0110);
-        assert_eq!(
-            EdgeSteps::new([1, -1, 0]).coverage([-2, 5, 100]),
-            0b0011_1100
-        );
-        assert_eq!(EdgeSteps::new([0, 0, 0]).coverage([0, 0, -1]), 0);
+        // Edges -2 + k, 5 - k and 100 at lanes k: covered where k >= 2 and k <= 5.
+        let mut edges = EdgeBlock::new([-2, 5, 100], &EdgeSteps::new([1, -1, 0]));
+        assert_eq!(edges.covered().bits(), 0b0011_1100);
+        // Stepped to 0 + k: an edge value of exactly 0 is inside.
+        edges.step(&EdgeBlock::delta([2, 0, 0]));
+        assert_eq!(edges.covered().bits(), 0b0011_1111);
+        // -1 is outside, in every lane.
+        edges.step(&EdgeBlock::delta([0, 0, -101]));
+        assert_eq!(edges.covered().bits(), 0);
         let mut d2 = [0.5f32; 8];
         let mut i2 = [3u32; 8];
         depth_test8_masked(&mut d2, &mut i2, 0, F32x8::splat(0.1), 9, 0b0000_0101);
