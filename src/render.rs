@@ -636,15 +636,25 @@ pub fn setup_stage_into(scene: &Scene, stage: &VertexStage, chunks: &mut Vec<Set
     chunks.resize_with(chunk_count, SetupChunk::default);
     chunks.par_iter_mut().enumerate().for_each(|(c, chunk)| {
         let range = c * CHUNK_TRIANGLES..((c + 1) * CHUNK_TRIANGLES).min(total);
+        // The current object's triangles, first triangle, end and first vertex, looked up
+        // once per object rather than once per triangle.
         let mut object = tri_starts.partition_point(|&s| s <= range.start) - 1;
+        let enter = |object: usize| {
+            (
+                scene.objects[object].mesh.triangles.as_slice(),
+                tri_starts[object],
+                tri_starts[object + 1],
+                vertices.object_start[object] as u32,
+            )
+        };
+        let (mut triangles, mut start, mut end, mut base) = enter(object);
         let fetch = |t: usize| {
-            while t >= tri_starts[object + 1] {
+            while t >= end {
                 object += 1;
+                (triangles, start, end, base) = enter(object);
             }
-            let local = t - tri_starts[object];
-            let base = vertices.object_start[object] as u32;
             InputTriangle {
-                verts: map3(scene.objects[object].mesh.triangles[local], |i| base + i),
+                verts: map3(triangles[t - start], |i| base + i),
                 face: t as u32,
                 object: object as u32,
             }

@@ -273,6 +273,7 @@ pub fn setup_chunk_into(
         for (k, slot) in tris.iter_mut().enumerate().take(n) {
             let tri = fetch(start + k);
             *slot = tri;
+            batch.set_input(k, &tri);
             let [i0, i1, i2] = map3(tri.verts, |i| i as usize);
             let codes = [vx.outcode[i0], vx.outcode[i1], vx.outcode[i2]];
             unions[k] = codes[0] | codes[1] | codes[2];
@@ -295,7 +296,7 @@ pub fn setup_chunk_into(
             if outside & bit != 0 {
                 stats.outside += 1;
             } else if inside & bit != 0 && set.small & bit != 0 {
-                set.emit(k, tri, &mut stats, &mut out.raster, &mut rects, &ctx.grid);
+                set.emit(k, &mut stats, &mut out.raster, &mut rects, &ctx.grid);
             } else if inside & bit != 0 {
                 let [i0, i1, i2] = map3(tri.verts, |i| i as usize);
                 let s = [vx.screen[i0], vx.screen[i1], vx.screen[i2]];
@@ -330,12 +331,28 @@ const WRITE_AHEAD: usize = 32;
 /// exact in i32.
 pub const BATCH_DELTA: i32 = 1 << 15;
 
-/// Eight triangles' screen vertices, structure of arrays: `x[v][lane]`.
+/// Eight triangles' screen vertices, structure of arrays: `x[v][lane]`, and what their
+/// set-up triangles carry from the input ([`InputTriangle`]).
 #[derive(Clone, Copy, Debug, Default)]
 struct Batch {
     x: [[i32; BATCH]; 3],
     y: [[i32; BATCH]; 3],
     z: [[f32; BATCH]; 3],
+    verts: [[u32; BATCH]; 3],
+    face: [u32; BATCH],
+    object: [u32; BATCH],
+}
+
+impl Batch {
+    /// Lane `k`'s input triangle, whose vertices are `verts` ([`InputTriangle::verts`]).
+    #[inline(always)]
+    fn set_input(&mut self, k: usize, tri: &InputTriangle) {
+        for v in 0..3 {
+            self.verts[v][k] = tri.verts[v];
+        }
+        self.face[k] = tri.face;
+        self.object[k] = tri.object;
+    }
 }
 
 /// What [`setup8`] found for eight triangles, per lane.
@@ -347,17 +364,11 @@ struct Setup8 {
     degenerate: u8,
     /// Dropped by face culling.
     culled: u8,
-    /// Front-facing.
-    front: u8,
     /// Lanes whose bounding box holds a pixel center.
     covers: u8,
-    /// Vertices in edge order (see [`RasterTri`]).
-    x: [[i32; BATCH]; 3],
-    y: [[i32; BATCH]; 3],
-    /// Depth plane.
-    z: [[f32; BATCH]; 3],
-    /// Bounding box, clamped.
-    bbox: [[i32; BATCH]; 4],
+    /// The lanes' set-up triangles (valid where a lane is small, not degenerate nor culled,
+    /// and covers a pixel center), built by transposing the lanes' fields.
+    tris: [RasterTri; BATCH],
 }
 
 impl Setup8 {
@@ -366,7 +377,6 @@ impl Setup8 {
     fn emit(
         &self,
         k: usize,
-        tri: &InputTriangle,
         stats: &mut SetupStats,
         raster: &mut Vec<RasterTri>,
         rects: &mut Vec<TileRect>,
@@ -391,17 +401,32 @@ impl Setup8 {
         if self.covers & bit == 0 {
             return;
         }
-        let bbox = [0, 1, 2, 3].map(|i| self.bbox[i][k]);
-        raster.push(RasterTri::set_up(
-            map3([0, 1, 2], |v| self.x[v][k]),
-            map3([0, 1, 2], |v| self.y[v][k]),
-            map3([0, 1, 2], |i| self.z[i][k]),
-            bbox,
-            tri.verts,
-            self.front & bit != 0,
-            tri,
-        ));
-        rects.push(grid.tiles_of(bbox));
+        let tri = self.tris[k];
+        raster.push(tri);
+        rects.push(grid.tiles_of(tri.bbox.map(i32::from)));
+    }
+}
+
+/// A set-up triangle from its 16 dwords in memory order (see [`RasterTri`]'s fields).
+#[inline(always)]
+fn raster_tri_from_dwords(a: [u32; 8], b: [u32; 8]) -> RasterTri {
+    RasterTri {
+        x: [a[0] as i32, a[1] as i32, a[2] as i32],
+        y: [a[3] as i32, a[4] as i32, a[5] as i32],
+        z: [
+            f32::from_bits(a[6]),
+            f32::from_bits(a[7]),
+            f32::from_bits(b[0]),
+        ],
+        bbox: [
+            b[1] as u16,
+            (b[1] >> 16) as u16,
+            b[2] as u16,
+            (b[2] >> 16) as u16,
+        ],
+        verts: [b[3], b[4], b[5]],
+        face: b[6],
+        side: b[7],
     }
 }
 
@@ -462,16 +487,46 @@ fn setup8(ctx: &SetupContext, b: &Batch) -> Setup8 {
     let g = [e2y * inv_det, -e2x * inv_det, -e1y * inv_det, e1x * inv_det];
     let (dz1, dz2) = (z[1] - z[0], z[2] - z[0]);
     let zp = [z[0], dz1 * g[0] + dz2 * g[2], dz1 * g[1] + dz2 * g[3]];
+    // The lanes' set-up triangles, field by field (`RasterTri::set_up`), then transposed
+    // from one vector per field to one row of 16 dwords per triangle.
+    let u = |v: i32x8| wide::bytemuck::cast::<i32x8, wide::u32x8>(v);
+    let uf = |v: f32x8| wide::bytemuck::cast::<f32x8, wide::u32x8>(v);
+    let iv = |v: [u32; BATCH]| wide::bytemuck::cast::<[u32; BATCH], i32x8>(v);
+    let pair = |lo: i32x8, hi: i32x8| u(lo | (hi << 16));
+    let verts = b.verts.map(iv);
+    let back = !front & i32x8::splat(1);
+    let fields_a = [
+        u(x[0]),
+        u(x[1]),
+        u(x[2]),
+        u(y[0]),
+        u(y[1]),
+        u(y[2]),
+        uf(zp[0]),
+        uf(zp[1]),
+    ];
+    let fields_b = [
+        uf(zp[2]),
+        pair(bbox[0], bbox[1]),
+        pair(bbox[2], bbox[3]),
+        u(verts[0]),
+        u(front.select(verts[2], verts[1])),
+        u(front.select(verts[1], verts[2])),
+        u(iv(b.face)),
+        u((iv(b.object) << 1) + back),
+    ];
+    let (rows_a, rows_b) = (
+        wide::u32x8::transpose(fields_a),
+        wide::u32x8::transpose(fields_b),
+    );
     Setup8 {
         small: bits(small),
         degenerate: bits(degenerate),
         culled: bits(culled),
-        front: bits(front),
         covers: !bits(empty),
-        x: x.map(i32x8::to_array),
-        y: y.map(i32x8::to_array),
-        z: zp.map(f32x8::to_array),
-        bbox: bbox.map(i32x8::to_array),
+        tris: std::array::from_fn(|k| {
+            raster_tri_from_dwords(rows_a[k].to_array(), rows_b[k].to_array())
+        }),
     }
 }
 
@@ -746,6 +801,12 @@ mod tests {
         };
         let grid = TileGrid::new(300, 200);
         let mut batched_small = 0;
+        // Lane k's input: three distinct vertices, its own face, an object other than 0.
+        let input = |k: usize| InputTriangle {
+            verts: [3 * k as u32, 3 * k as u32 + 1, 3 * k as u32 + 2],
+            face: k as u32,
+            object: 1 + k as u32 % 3,
+        };
         for cull in [Cull::None, Cull::Back, Cull::Front] {
             let ctx = SetupContext {
                 viewport,
@@ -780,6 +841,7 @@ mod tests {
                         batch.y[v][k] = s[v].y.raw();
                         batch.z[v][k] = s[v].z;
                     }
+                    batch.set_input(k, &input(k));
                 }
                 let set = setup8(&ctx, &batch);
                 let (mut want, mut got) = (Vec::new(), Vec::new());
@@ -787,11 +849,7 @@ mod tests {
                 let (mut want_stats, mut got_stats) =
                     (SetupStats::default(), SetupStats::default());
                 for (k, s) in screens.iter().enumerate() {
-                    let tri = InputTriangle {
-                        verts: [3 * k as u32, 3 * k as u32 + 1, 3 * k as u32 + 2],
-                        face: k as u32,
-                        object: 1,
-                    };
+                    let tri = input(k);
                     setup_one(
                         &ctx,
                         s,
@@ -803,7 +861,7 @@ mod tests {
                     );
                     if set.small & (1 << k) != 0 {
                         batched_small += 1;
-                        set.emit(k, &tri, &mut got_stats, &mut got, &mut got_rects, &grid);
+                        set.emit(k, &mut got_stats, &mut got, &mut got_rects, &grid);
                     } else {
                         setup_one(
                             &ctx,
