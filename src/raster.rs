@@ -23,7 +23,8 @@ use crate::bin::TILE_SIZE;
 use crate::camera::EyeRays;
 use crate::fixed::{FIXED_HALF, FIXED_ONE};
 use crate::setup::{
-    LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, ShadeTri, VertexSource, is_top_left,
+    EXTRA_VERTEX, LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, ShadeTri, VertexSource,
+    is_top_left,
 };
 use crate::simd::{
     EdgeBlock, EdgeSteps, F32x8, LANES, Mask8, Vec3x8, depth_test8, lanes_not_equal,
@@ -121,13 +122,14 @@ fn prefetch<T>(r: &T) {
     let _ = r;
 }
 
-/// Like [`prefetch`], toward L2 only.
+/// Like [`prefetch`], toward L2 only, and of any address, valid or not (a prefetch never
+/// faults).
 #[inline(always)]
-fn prefetch_l2<T>(r: &T) {
+fn prefetch_l2_at<T>(p: *const T) {
     #[cfg(target_arch = "x86_64")]
-    prefetch_hint::<{ std::arch::x86_64::_MM_HINT_T1 }, T>(r);
+    prefetch_hint::<{ std::arch::x86_64::_MM_HINT_T1 }, T>(p);
     #[cfg(not(target_arch = "x86_64"))]
-    let _ = r;
+    let _ = p;
 }
 
 /// Like [`prefetch`], but for writing: the lines arrive owned (`prefetchw`), so that the
@@ -140,16 +142,16 @@ pub(crate) fn prefetch_for_write<T>(r: &T) {
     let _ = r;
 }
 
-/// A prefetch of `*r` with hint `H`.
+/// A prefetch of the (first 128 bytes of the) `T` at `r`, with hint `H`.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn prefetch_hint<const H: i32, T>(r: &T) {
+fn prefetch_hint<const H: i32, T>(r: *const T) {
     use std::arch::x86_64::_mm_prefetch;
-    let p = std::ptr::from_ref(r).cast::<i8>();
+    let p = r.cast::<i8>();
     #[allow(unsafe_code)]
     // SAFETY: a prefetch is only a hint: it never faults, reads no value into the program
-    // and writes no memory, whatever the address; `p` comes from a live reference and
-    // `wrapping_add` forms the second address without UB.
+    // and writes no memory, whatever the address (valid or not, which is why `r` may be
+    // any pointer); `wrapping_add` forms the second address without UB.
     unsafe {
         _mm_prefetch::<H>(p);
         if size_of::<T>() > 64 {
@@ -563,16 +565,16 @@ impl SurfaceSource<'_> {
             return;
         }
         let v = &self.vertices;
+        let (screen, b, a) = (v.vertices.screen.as_ptr(), v.b.as_ptr(), v.a.as_ptr());
         for r in tri.verts {
-            let i = r as usize;
-            if let (Some(s), Some(b)) = (v.vertices.screen.get(i), v.b.get(i)) {
-                prefetch_l2(s);
-                prefetch_l2(b);
-                if self.rays.is_none()
-                    && let Some(a) = v.a.get(i)
-                {
-                    prefetch_l2(a);
-                }
+            // Addresses, not references: a prefetch needs no valid one, so there is no
+            // bounds check to pay. A clipped vertex (`EXTRA_VERTEX`) lives elsewhere; with the
+            // flag cleared its reference names some other vertex, a wasted hint at worst.
+            let i = (r & !EXTRA_VERTEX) as usize;
+            prefetch_l2_at(screen.wrapping_add(i));
+            prefetch_l2_at(b.wrapping_add(i));
+            if self.rays.is_none() {
+                prefetch_l2_at(a.wrapping_add(i));
             }
         }
     }
@@ -774,7 +776,7 @@ mod tests {
     use super::*;
 
     /// Prefetching changes nothing, even for the last element of an allocation, whose second
-    /// prefetched line lies past its end.
+    /// prefetched line lies past its end, or for an address outside any allocation.
     #[test]
     fn prefetch_is_only_a_hint() {
         let tris = vec![
@@ -792,10 +794,13 @@ mod tests {
         let copy = tris.clone();
         for t in &tris {
             prefetch(t);
-            prefetch_l2(t);
+            prefetch_l2_at(t);
         }
         prefetch(&tris[2].side);
-        prefetch_l2(&tris[2].side);
+        prefetch_l2_at(&tris[2].side);
+        // Addresses past the end, or far off, as the attribute prefetches may form.
+        prefetch_l2_at(tris.as_ptr().wrapping_add(1 << 20));
+        prefetch_l2_at(std::ptr::null::<u8>().wrapping_sub(64));
         assert_eq!(tris, copy);
     }
 
