@@ -26,9 +26,7 @@ use crate::setup::{
     EXTRA_VERTEX, LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, ShadeTri, VertexSource,
     is_top_left,
 };
-use crate::simd::{
-    EdgeBlock, EdgeSteps, F32x8, LANES, Mask8, Vec3x8, depth_test8, lanes_not_equal,
-};
+use crate::simd::{EdgeBlock, F32x8, LANES, Mask8, Vec3x8, depth_test8, lanes_not_equal};
 
 /// Pixels of a full tile.
 pub const TILE_PIXELS: usize = TILE_SIZE * TILE_SIZE;
@@ -432,12 +430,11 @@ pub fn raster_triangle<const COUNT: bool>(
         // Edge values fit i32 here (see BLOCK_EXTENT): step them per block and per row.
         let first = blocks(lo, hi).next().unwrap_or(lo);
         let edges = SmallEdges::new(tri, (tile.x0 + first) as i32, y_start);
-        let steps = EdgeSteps::new(edges.step_x);
         let step8 = EdgeBlock::delta(edges.step_x.map(|s| s * LANES as i32));
         let step_y = EdgeBlock::delta(edges.step_y);
         // The edges at the first block of the current row, as vectors: stepped by whole
         // vectors, and the coverage stays a vector mask to the depth test's store.
-        let mut row = EdgeBlock::new(edges.at, &steps);
+        let mut row = EdgeBlock::new(edges.at, edges.step_x);
         if hi - lo < LANES {
             // One block per row (most triangles of a finely tessellated mesh).
             let columns = Mask8::from_bits(column_mask(first, lo, hi));

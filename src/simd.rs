@@ -365,40 +365,23 @@ impl Power {
     }
 }
 
-/// The per-lane offsets `k * step[i]` (`k = 0..8`) of three edge functions, formed once per
-/// triangle for [`EdgeBlock::new`].
-#[derive(Clone, Copy, Debug)]
-pub struct EdgeSteps([i32x8; 3]);
-
-impl EdgeSteps {
-    /// Offsets for the per-pixel steps `step`.
-    #[inline(always)]
-    #[must_use]
-    pub fn new(step: [i32; 3]) -> Self {
-        let iota = i32x8::new([0, 1, 2, 3, 4, 5, 6, 7]);
-        Self(step.map(|s| iota * i32x8::splat(s)))
-    }
-}
-
 /// The three edge functions of a triangle at the 8 pixels of one block, stepped by whole
 /// vectors from block to block and from row to row (the same integers as stepping scalar
-/// values and adding the offsets: i32 additions commute), with no per-block broadcast: each 8-pixel coverage test is an OR and a compare, and the coverage
-/// stays a vector mask up to the depth test's store.
+/// values and adding the lane offsets: i32 additions commute), with no per-block broadcast:
+/// each 8-pixel coverage test is an OR and a compare, and the coverage stays a vector mask
+/// up to the depth test's store.
 #[derive(Clone, Copy, Debug)]
 pub struct EdgeBlock([i32x8; 3]);
 
 impl EdgeBlock {
     /// The values `e[i] + k * step[i]` at the lanes `k` of a block whose first pixel has the
-    /// values `e` (`step` as given to [`EdgeSteps::new`]).
+    /// values `e`, for edges that change by `step[i]` per pixel to the right.
     #[inline(always)]
     #[must_use]
-    pub fn new(e: [i32; 3], step: &EdgeSteps) -> Self {
-        let [s0, s1, s2] = step.0;
-        Self([
-            i32x8::splat(e[0]) + s0,
-            i32x8::splat(e[1]) + s1,
-            i32x8::splat(e[2]) + s2,
-        ])
+    pub fn new(e: [i32; 3], step: [i32; 3]) -> Self {
+        let iota = i32x8::new([0, 1, 2, 3, 4, 5, 6, 7]);
+        let lane = |i: usize| i32x8::splat(e[i]) + iota * i32x8::splat(step[i]);
+        Self([lane(0), lane(1), lane(2)])
     }
 
     /// The same increments `d[i]` in every lane, for stepping by rows or blocks.
@@ -428,19 +411,6 @@ impl EdgeBlock {
 /// The depth test of the lanes in `mask` of 8 consecutive pixels: where `z < depth`, `depth`
 /// becomes `z` and `ids` becomes `id`. `depth` and `ids` must hold at least 8 values from
 /// `start`; otherwise nothing is written.
-#[inline(always)]
-pub fn depth_test8_masked(
-    depth: &mut [f32],
-    ids: &mut [u32],
-    start: usize,
-    z: F32x8,
-    id: u32,
-    mask: u8,
-) {
-    depth_test8(depth, ids, start, z, id, Mask8::from_bits(mask));
-}
-
-/// [`depth_test8_masked`] with the lanes as a vector mask.
 #[inline(always)]
 pub fn depth_test8(
     depth: &mut [f32],
@@ -925,7 +895,7 @@ mod tests {
         assert_eq!(q, [0, 128, 255, 255, 0, 127, 255, 1]);
         assert_eq!(lanes_not_equal(&[7, 9, 9, 7, 7, 7, 7, 1], 7), 0b1000_0110);
         // Edges -2 + k, 5 - k and 100 at lanes k: covered where k >= 2 and k <= 5.
-        let mut edges = EdgeBlock::new([-2, 5, 100], &EdgeSteps::new([1, -1, 0]));
+        let mut edges = EdgeBlock::new([-2, 5, 100], [1, -1, 0]);
         assert_eq!(edges.covered().bits(), 0b0011_1100);
         // Stepped to 0 + k: an edge value of exactly 0 is inside.
         edges.step(&EdgeBlock::delta([2, 0, 0]));
@@ -935,11 +905,25 @@ mod tests {
         assert_eq!(edges.covered().bits(), 0);
         let mut d2 = [0.5f32; 8];
         let mut i2 = [3u32; 8];
-        depth_test8_masked(&mut d2, &mut i2, 0, F32x8::splat(0.1), 9, 0b0000_0101);
+        depth_test8(
+            &mut d2,
+            &mut i2,
+            0,
+            F32x8::splat(0.1),
+            9,
+            Mask8::from_bits(0b0000_0101),
+        );
         assert_eq!(i2, [9, 3, 9, 3, 3, 3, 3, 3]);
         let mut depth = [0.5f32; 10];
         let mut ids = [3u32; 10];
-        depth_test8_masked(&mut depth, &mut ids, 1, lanes(|i| i as f32 * 0.1), 9, 0xff);
+        depth_test8(
+            &mut depth,
+            &mut ids,
+            1,
+            lanes(|i| i as f32 * 0.1),
+            9,
+            Mask8::all_true(),
+        );
         assert_eq!(ids, [3, 9, 9, 9, 9, 9, 3, 3, 3, 3]);
         assert_eq!(depth[1..6], [0.0, 0.1, 0.2, 0.3, 0.4]);
         assert_eq!(depth[6..9], [0.5, 0.5, 0.5]);
