@@ -6,6 +6,8 @@
 //! function (a difference of two products plus a bias) below `2^52`, well inside `i64`.
 //! The bound also keeps f32 exact for snapped coordinates: `2^15` pixels at 1/256 needs 23 bits.
 
+use crate::simd::{F32x8, Mask8};
+
 /// Sub-pixel bits.
 pub const FIXED_ORDER: u32 = 8;
 /// One pixel in fixed point.
@@ -34,6 +36,25 @@ impl Fixed {
         } else {
             None
         }
+    }
+
+    /// [`Fixed::from_pixels`] on eight lanes: the raw values, as integral f32 lanes (exact:
+    /// at most `2^23`), and the lanes where `from_pixels` succeeds; the values of the other
+    /// lanes are unspecified.
+    #[inline(always)]
+    #[must_use]
+    pub fn raw_from_pixels8(x: F32x8) -> (F32x8, Mask8) {
+        let ok = x.is_finite() & x.abs().le(F32x8::splat(MAX_COORD));
+        ((x * F32x8::splat(FIXED_ONE as f32)).round(), ok)
+    }
+
+    /// The value of a raw coordinate that [`Fixed::raw_from_pixels8`] accepted (so one that
+    /// [`Fixed::from_pixels`] produces).
+    #[inline(always)]
+    #[must_use]
+    pub(crate) fn from_accepted_raw(raw: i32) -> Self {
+        debug_assert!(raw.unsigned_abs() <= (MAX_COORD as u32) << FIXED_ORDER);
+        Self(raw)
     }
 
     /// The raw value in 1/256 pixel.
@@ -70,6 +91,57 @@ impl Fixed {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The 8-lane conversion accepts exactly what `from_pixels` accepts, with its raw values:
+    /// ties (away from zero), the largest value below one half, the guard band's ends, values
+    /// just outside it, infinities, NaN and random values.
+    #[test]
+    fn the_8_lane_conversion_is_from_pixels() {
+        let tie = 0.5 / FIXED_ONE as f32;
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            tie,
+            -tie,
+            3.0 * tie,
+            -3.0 * tie,
+            0.5f32.next_down() / FIXED_ONE as f32,
+            1.5,
+            MAX_COORD,
+            -MAX_COORD,
+            MAX_COORD.next_up(),
+            -MAX_COORD.next_up(),
+            MAX_COORD - tie,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            1e30,
+        ];
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..4000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let unit = (state >> 40) as f32 / (1u64 << 24) as f32;
+            // Mostly inside the guard band, some beyond it, some on exact 1/512 steps (ties).
+            xs.push(match state % 3 {
+                0 => (unit - 0.5) * 2.2 * MAX_COORD,
+                1 => (unit - 0.5) * 64.0,
+                _ => ((state >> 8) % 20_000) as f32 * tie - 5000.0 * tie,
+            });
+        }
+        for chunk in xs.chunks(8) {
+            let mut lanes = [0.0; 8];
+            lanes[..chunk.len()].copy_from_slice(chunk);
+            let (raw, ok) = Fixed::raw_from_pixels8(F32x8::new(lanes));
+            let (raw, ok) = (raw.to_i32_bits().to_array(), ok.bits());
+            for (k, &x) in lanes.iter().enumerate() {
+                let want = Fixed::from_pixels(x).map(Fixed::raw);
+                let got = (ok & (1 << k) != 0).then(|| raw[k].to_bits() as i32);
+                assert_eq!(got, want, "{x:e}");
+            }
+        }
+    }
 
     #[test]
     fn rounding_and_range() {

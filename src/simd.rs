@@ -137,6 +137,36 @@ impl F32x8 {
         Self(u.mul_neg_add(y, y * f32x8::splat(1.5)))
     }
 
+    /// `|x|` per lane.
+    #[inline(always)]
+    #[must_use]
+    pub fn abs(self) -> Self {
+        Self(self.0.abs())
+    }
+
+    /// Rounds every lane to the nearest integer, ties away from zero, as `f32::round` does.
+    #[inline(always)]
+    #[must_use]
+    pub fn round(self) -> Self {
+        Self(self.0.round())
+    }
+
+    /// Lanes that are neither infinite nor NaN.
+    #[inline(always)]
+    #[must_use]
+    pub fn is_finite(self) -> Mask8 {
+        Mask8(self.0.is_finite())
+    }
+
+    /// Integral lanes within `i32` converted to `i32`, whose bits are returned as the lanes of
+    /// an `F32x8` (to carry integer fields through [`transpose8`] beside float ones: read them
+    /// back with `f32::to_bits`). Other lanes give `i32::MIN` or an unspecified value.
+    #[inline(always)]
+    #[must_use]
+    pub fn to_i32_bits(self) -> Self {
+        Self(wide::bytemuck::cast(self.0.fast_trunc_int()))
+    }
+
     /// Lane-wise `a < b`.
     #[inline(always)]
     #[must_use]
@@ -604,6 +634,14 @@ impl Not for Mask8 {
     fn not(self) -> Self {
         Self(!self.0)
     }
+}
+
+/// The 8x8 transpose: lane `k` of row `i` becomes lane `i` of row `k`, turning eight
+/// fields of eight items (structure of arrays) into eight items of eight fields.
+#[inline(always)]
+#[must_use]
+pub fn transpose8(rows: [F32x8; LANES]) -> [F32x8; LANES] {
+    f32x8::transpose(rows.map(|r| r.0)).map(F32x8)
 }
 
 /// Eight 3-vectors, structure of arrays.

@@ -18,6 +18,7 @@ use crate::clip::GuardBand;
 use crate::fixed::Fixed;
 use crate::raster::prefetch_for_write;
 use crate::scene::Scene;
+use crate::simd::{F32x8, LANES, transpose8};
 
 /// Vertices processed per parallel work item.
 const CHUNK: usize = 4096;
@@ -159,35 +160,44 @@ pub fn transform_into(
                 let run = stop.saturating_sub(first + k);
                 let positions = &mesh.positions[local..local + run];
                 let normals = &mesh.normals[local..local + run];
-                for (i, (p, n)) in positions.iter().zip(normals).enumerate() {
+                let mut i = 0;
+                while i + LANES <= run {
                     // The output leaves L2 (57 bytes a vertex): claim the lines about to be
-                    // written, once per 4 vertices (a 64-byte line of `clip` and `screen`).
-                    if i % 4 == 0 {
-                        let ahead = k + i + WRITE_AHEAD;
-                        if let (Some(c), Some(s), Some(w), Some(n)) = (
-                            clip.get(ahead),
-                            screen.get(ahead),
-                            world.get(ahead),
-                            normal.get(ahead),
-                        ) {
-                            prefetch_for_write(c);
-                            prefetch_for_write(s);
-                            prefetch_for_write(w);
-                            prefetch_for_write(n);
+                    // written (two 64-byte lines of `clip` and of `screen` per 8 vertices,
+                    // 96 bytes of `world` and of `normal`).
+                    let ahead = k + i + WRITE_AHEAD;
+                    if let (Some(c), Some(s), Some(w), Some(n)) = (
+                        clip.get(ahead..ahead + LANES),
+                        screen.get(ahead..ahead + LANES),
+                        world.get(ahead..ahead + LANES),
+                        normal.get(ahead..ahead + LANES),
+                    ) {
+                        for (a, b) in [(0, 4), (4, 7)] {
+                            prefetch_for_write(&c[a]);
+                            prefetch_for_write(&s[a]);
+                            prefetch_for_write(&w[b]);
+                            prefetch_for_write(&n[b]);
                         }
+                        prefetch_for_write(&w[0]);
+                        prefetch_for_write(&n[0]);
                     }
-                    let c = m.mvp * p.extend(1.0);
-                    clip[k + i] = c;
-                    let mut code = guard.outcode(c);
-                    if code == 0 {
-                        match project(viewport, c) {
-                            Some(s) => screen[k + i] = s,
-                            None => code = u8::MAX,
-                        }
-                    }
-                    outcode[k + i] = code;
-                    world[k + i] = m.model.transform_point3(*p);
-                    normal[k + i] = (m.normal * *n).normalize_or_zero();
+                    let at = k + i;
+                    let (p8, n8) = (&positions[i..i + LANES], &normals[i..i + LANES]);
+                    let out = transform8(m, guard, viewport, p8, n8);
+                    clip[at..at + LANES].copy_from_slice(&out.clip);
+                    outcode[at..at + LANES].copy_from_slice(&out.outcode);
+                    screen[at..at + LANES].copy_from_slice(&out.screen);
+                    world[at..at + LANES].copy_from_slice(&out.world);
+                    normal[at..at + LANES].copy_from_slice(&out.normal);
+                    i += LANES;
+                }
+                for (i, (p, n)) in positions.iter().zip(normals).enumerate().skip(i) {
+                    let out = transform_one(m, guard, viewport, *p, *n);
+                    clip[k + i] = out.clip;
+                    outcode[k + i] = out.outcode;
+                    screen[k + i] = out.screen;
+                    world[k + i] = out.world;
+                    normal[k + i] = out.normal;
                 }
                 k += run;
                 object += 1;
@@ -195,10 +205,227 @@ pub fn transform_into(
         });
 }
 
+/// What the stage computes for one vertex.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct VertexOut {
+    clip: Vec4,
+    outcode: u8,
+    /// Zero unless `outcode` is 0.
+    screen: ScreenVertex,
+    world: Vec3,
+    normal: Vec3,
+}
+
+/// One vertex through the stage: the reference that [`transform8`] reproduces bit for bit,
+/// and the path of a run's last (fewer than 8) vertices.
+#[inline(always)]
+fn transform_one(
+    m: &ObjectMatrices,
+    guard: &GuardBand,
+    viewport: &Viewport,
+    p: Vec3,
+    n: Vec3,
+) -> VertexOut {
+    let clip = m.mvp * p.extend(1.0);
+    let mut outcode = guard.outcode(clip);
+    let mut screen = ScreenVertex::default();
+    if outcode == 0 {
+        match project(viewport, clip) {
+            Some(s) => screen = s,
+            None => outcode = u8::MAX,
+        }
+    }
+    VertexOut {
+        clip,
+        outcode,
+        screen,
+        world: m.model.transform_point3(p),
+        normal: (m.normal * n).normalize_or_zero(),
+    }
+}
+
+/// Eight vertices' [`VertexOut`]s, structure of arrays.
+struct VertexOut8 {
+    clip: [Vec4; LANES],
+    outcode: [u8; LANES],
+    screen: [ScreenVertex; LANES],
+    world: [Vec3; LANES],
+    normal: [Vec3; LANES],
+}
+
+/// [`transform_one`] on eight vertices at once, 8 lanes wide: the same IEEE operations in
+/// the same order (separate multiplies and adds, as glam's matrix products on this build,
+/// and no FMA), so the same bits; a test holds it to that.
+#[inline(always)]
+fn transform8(
+    m: &ObjectMatrices,
+    guard: &GuardBand,
+    viewport: &Viewport,
+    p: &[Vec3],
+    n: &[Vec3],
+) -> VertexOut8 {
+    let lanes = |v: &[Vec3], c: usize| F32x8::new(std::array::from_fn(|k| v[k][c]));
+    let (px, py, pz) = (lanes(p, 0), lanes(p, 1), lanes(p, 2));
+    let (nx, ny, nz) = (lanes(n, 0), lanes(n, 1), lanes(n, 2));
+    let s = F32x8::splat;
+    // Row `r` of a matrix product `((X p.x + Y p.y) + Z p.z) + W`, as glam sums its columns.
+    let row4 = |mat: &Mat4, r: usize| {
+        s(mat.x_axis[r]) * px + s(mat.y_axis[r]) * py + s(mat.z_axis[r]) * pz + s(mat.w_axis[r])
+    };
+    let [cx, cy, cz, cw] = [0, 1, 2, 3].map(|r| row4(&m.mvp, r));
+    let [wx, wy, wz] = [0, 1, 2].map(|r| row4(&m.model, r));
+    let nm = &m.normal;
+    let [tx, ty, tz] =
+        [0, 1, 2].map(|r| s(nm.x_axis[r]) * nx + s(nm.y_axis[r]) * ny + s(nm.z_axis[r]) * nz);
+    // `normalize_or_zero`: `v * (1 / sqrt(v.v))` where that factor is finite and positive.
+    let rcp = F32x8::ONE / (tx * tx + ty * ty + tz * tz).sqrt();
+    let unit = rcp.is_finite() & rcp.gt(F32x8::ZERO);
+    let [ux, uy, uz] = [tx, ty, tz].map(|c| unit.select(c * rcp, F32x8::ZERO));
+    // `GuardBand::outcode`: bit `i` where distance `i` is negative or NaN, summed as exact
+    // small integers in f32.
+    let (gx, gy) = (s(guard.gx), s(guard.gy));
+    let distances = [
+        cz + cw,
+        cw - cz,
+        cx + gx * cw,
+        gx * cw - cx,
+        cy + gy * cw,
+        gy * cw - cy,
+    ];
+    let mut code = F32x8::ZERO;
+    for (i, d) in distances.into_iter().enumerate() {
+        code += (!d.ge(F32x8::ZERO)).select(s(f32::from(1u8 << i)), F32x8::ZERO);
+    }
+    // `project` and `Viewport::to_screen`.
+    let inv_w = F32x8::ONE / cw;
+    let (w, h) = (s(viewport.width as f32), s(viewport.height as f32));
+    let sx = (cx * inv_w + F32x8::ONE) * s(0.5) * w;
+    let sy = (F32x8::ONE - cy * inv_w) * s(0.5) * h;
+    let sz = (cz * inv_w + F32x8::ONE) * s(0.5);
+    let (fx, x_ok) = Fixed::raw_from_pixels8(sx);
+    let (fy, y_ok) = Fixed::raw_from_pixels8(sy);
+    let inside = code.eq(F32x8::ZERO);
+    let projected = inside & x_ok & y_ok & sz.is_finite() & inv_w.is_finite();
+    let code = (inside & !projected).select(s(f32::from(u8::MAX)), code);
+    let keep = |v: F32x8| projected.select(v, F32x8::ZERO);
+    let rows_a = transpose8([
+        cx,
+        cy,
+        cz,
+        cw,
+        keep(fx.to_i32_bits()),
+        keep(fy.to_i32_bits()),
+        keep(sz),
+        keep(inv_w),
+    ]);
+    let rows_b = transpose8([wx, wy, wz, ux, uy, uz, F32x8::ZERO, F32x8::ZERO]);
+    let (a, b) = (rows_a.map(F32x8::to_array), rows_b.map(F32x8::to_array));
+    let code = code.to_array();
+    VertexOut8 {
+        clip: std::array::from_fn(|k| Vec4::new(a[k][0], a[k][1], a[k][2], a[k][3])),
+        outcode: std::array::from_fn(|k| code[k] as u8),
+        screen: std::array::from_fn(|k| ScreenVertex {
+            x: Fixed::from_accepted_raw(a[k][4].to_bits() as i32),
+            y: Fixed::from_accepted_raw(a[k][5].to_bits() as i32),
+            z: a[k][6],
+            inv_w: a[k][7],
+        }),
+        world: std::array::from_fn(|k| Vec3::new(b[k][0], b[k][1], b[k][2])),
+        normal: std::array::from_fn(|k| Vec3::new(b[k][3], b[k][4], b[k][5])),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use std::path::Path;
+
+    /// The bits of everything [`transform_one`] computes (NaN compares equal to itself).
+    fn bits(o: &VertexOut) -> Vec<u32> {
+        let mut v: Vec<u32> = o.clip.to_array().iter().map(|c| c.to_bits()).collect();
+        v.push(u32::from(o.outcode));
+        v.extend([o.screen.x.raw() as u32, o.screen.y.raw() as u32]);
+        v.extend([o.screen.z.to_bits(), o.screen.inv_w.to_bits()]);
+        v.extend(o.world.to_array().iter().map(|c| c.to_bits()));
+        v.extend(o.normal.to_array().iter().map(|c| c.to_bits()));
+        v
+    }
+
+    /// The 8-lane vertex path computes what the one-vertex path does, bit for bit, under
+    /// several transforms: vertices inside the view, behind the eye, beyond the guard band,
+    /// on the plane `w = 0`, non-finite ones, and zero, tiny and huge normals.
+    #[test]
+    fn eight_vertices_at_once_equal_one_at_a_time() {
+        let viewport = Viewport {
+            width: 1920,
+            height: 1080,
+        };
+        let guard = GuardBand::for_viewport(1920, 1080, crate::fixed::MAX_COORD);
+        let projection = glam::camera::rh::proj::opengl::perspective(0.8, 16.0 / 9.0, 0.5, 60.0);
+        let view =
+            glam::camera::rh::view::look_at_mat4(Vec3::new(0.3, 0.2, 8.0), Vec3::ZERO, Vec3::Y);
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+        };
+        let special = [
+            Vec3::ZERO,
+            Vec3::splat(f32::NAN),
+            Vec3::new(f32::INFINITY, 0.0, 0.0),
+            Vec3::new(0.0, 0.0, 8.0), // at the eye: w = 0
+            Vec3::new(0.0, 0.0, 9.0), // behind it
+            Vec3::new(1e6, 0.0, 0.0),
+            Vec3::splat(1e-30),
+            Vec3::splat(3e38),
+        ];
+        let mut checked = 0;
+        for (model, scale) in [
+            (Mat4::IDENTITY, 3.0),
+            (
+                Mat4::from_scale_rotation_translation(
+                    Vec3::new(2.0, 0.5, -1.0),
+                    glam::Quat::from_rotation_y(0.7),
+                    Vec3::new(0.5, -1.0, 2.0),
+                ),
+                6.0,
+            ),
+            (Mat4::from_translation(Vec3::new(0.0, 0.0, -30.0)), 40.0),
+        ] {
+            let m = ObjectMatrices {
+                model,
+                mvp: projection * view * model,
+                normal: Mat3::from_mat4(model).inverse().transpose(),
+            };
+            for round in 0..64 {
+                let (mut p, mut n) = ([Vec3::ZERO; LANES], [Vec3::ZERO; LANES]);
+                for k in 0..LANES {
+                    p[k] = Vec3::new(next(), next(), next()) * scale;
+                    n[k] = Vec3::new(next(), next(), next());
+                }
+                if round < special.len() {
+                    p[round % LANES] = special[round];
+                    n[(round + 3) % LANES] = special[round];
+                }
+                let eight = transform8(&m, &guard, &viewport, &p, &n);
+                for k in 0..LANES {
+                    let one = transform_one(&m, &guard, &viewport, p[k], n[k]);
+                    let lane = VertexOut {
+                        clip: eight.clip[k],
+                        outcode: eight.outcode[k],
+                        screen: eight.screen[k],
+                        world: eight.world[k],
+                        normal: eight.normal[k],
+                    };
+                    assert_eq!(bits(&lane), bits(&one), "{:?} {:?}", p[k], n[k]);
+                    checked += usize::from(one.outcode == 0);
+                }
+            }
+        }
+        assert!(checked > 200, "too few projected vertices: {checked}");
+    }
 
     #[test]
     fn world_positions_normals_and_screen_follow_the_transform() {
