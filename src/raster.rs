@@ -170,17 +170,57 @@ pub fn raster_tile(
     shading: Option<&SurfaceSource>,
 ) {
     for (c, chunk) in chunks.iter().enumerate() {
-        let list = chunk.bins.tile(tile_index);
-        for (k, &local) in list.iter().enumerate() {
-            if let Some(&ahead) = list.get(k + PREFETCH_AHEAD) {
-                prefetch(&chunk.raster[ahead as usize]);
+        raster_list(
+            tile,
+            c,
+            &chunk.raster,
+            chunk.bins.tile(tile_index),
+            buf,
+            shading,
+        );
+    }
+}
+
+/// Rasterizes the triangles `list` (indices into `raster`, the set-up triangles of chunk
+/// `chunk`) in order, for [`raster_tile`]: eight at a time through [`SmallSetup8`], then each
+/// by the small path ([`raster_small`]) or [`raster_triangle`]; the same fragments as
+/// [`raster_triangle`] on each in turn.
+#[inline(always)]
+fn raster_list(
+    tile: &TileRectPx,
+    chunk: usize,
+    raster: &[RasterTri],
+    list: &[u32],
+    buf: &mut TileBuffers,
+    shading: Option<&SurfaceSource>,
+) {
+    for (g, group) in list.chunks(LANES).enumerate() {
+        // Eight triangles' small-path preambles at once (a last, partial group padded
+        // with its last triangle, whose lanes are not read).
+        let last = group.len() - 1;
+        let tris: [&RasterTri; LANES] =
+            std::array::from_fn(|k| &raster[group[k.min(last)] as usize]);
+        let set = SmallSetup8::new(tile, &tris);
+        for (k, &local) in group.iter().enumerate() {
+            if let Some(&ahead) = list.get(g * LANES + k + PREFETCH_AHEAD) {
+                prefetch(&raster[ahead as usize]);
             }
-            let tri = &chunk.raster[local as usize];
-            let id = triangle_id(c, local);
-            if buf.coverage.is_some() {
-                raster_triangle::<true>(tile, tri, id, buf);
-            } else {
-                raster_triangle::<false>(tile, tri, id, buf);
+            let (tri, bit) = (tris[k], 1 << k);
+            let id = triangle_id(chunk, local);
+            if set.small & bit != 0 {
+                let (edges, span) = set.lane(k);
+                let mut target = Target::new(tile, tri, id, buf);
+                if target.coverage.is_some() {
+                    raster_small::<true>(&mut target, &edges, &span);
+                } else {
+                    raster_small::<false>(&mut target, &edges, &span);
+                }
+            } else if set.large & bit != 0 {
+                if buf.coverage.is_some() {
+                    raster_triangle::<true>(tile, tri, id, buf);
+                } else {
+                    raster_triangle::<false>(tile, tri, id, buf);
+                }
             }
             // Every triangle's, won or not: tracking the depth tests' wins cost more.
             if let Some(src) = shading {
@@ -188,6 +228,142 @@ pub fn raster_tile(
             }
         }
     }
+}
+
+/// The preamble of [`raster_triangle`]'s small-triangle path (the box clipped to the tile,
+/// its first 8-pixel block, and the three edge functions there), computed for eight
+/// triangles at once, one per lane, with the same i32 arithmetic: on the 1M-triangle frame
+/// this preamble, done triangle by triangle, was half of the rasterization's time.
+struct SmallSetup8 {
+    /// Lanes (bit `k`: triangle `k`) whose tile-clipped box is not empty and that take the
+    /// small path.
+    small: u8,
+    /// Lanes whose tile-clipped box is not empty and that are too large for it.
+    large: u8,
+    /// Per lane: the edges' values at the first block of the first row, their steps per
+    /// pixel to the right and down ([`SmallEdges`]).
+    at: [[i32; LANES]; 3],
+    step_x: [[i32; LANES]; 3],
+    step_y: [[i32; LANES]; 3],
+    /// Per lane: [`SmallSpan`]'s fields.
+    y_start: [i32; LANES],
+    y_end: [i32; LANES],
+    first: [i32; LANES],
+    lo: [i32; LANES],
+    hi: [i32; LANES],
+}
+
+impl SmallSetup8 {
+    #[inline(always)]
+    fn new(tile: &TileRectPx, tris: &[&RasterTri; LANES]) -> Self {
+        use wide::{i32x8, u32x8};
+        // Each triangle's 16 dwords as two rows, transposed into one vector per field.
+        let rows = |second: bool| {
+            u32x8::transpose(tris.map(|t| {
+                let [a, b] = raster_tri_dwords(t);
+                u32x8::new(if second { b } else { a })
+            }))
+            .map(wide::bytemuck::cast::<u32x8, i32x8>)
+        };
+        let (a, b) = (rows(false), rows(true));
+        let (x, y) = ([a[0], a[1], a[2]], [a[3], a[4], a[5]]);
+        let low = i32x8::splat(0xffff);
+        let (bx0, by0, bx1, by1) = (b[1] & low, b[1] >> 16i32, b[2] & low, b[2] >> 16i32);
+        let s = |v: usize| i32x8::splat(v as i32);
+        let x_start = bx0.max(s(tile.x0));
+        let y_start = by0.max(s(tile.y0));
+        let x_end = bx1.min(s(tile.x0 + tile.w - 1));
+        let y_end = by1.min(s(tile.y0 + tile.h - 1));
+        let empty = x_start.simd_gt(x_end) | y_start.simd_gt(y_end);
+        let extent = |v: [i32x8; 3]| v[0].max(v[1]).max(v[2]) - v[0].min(v[1]).min(v[2]);
+        let limit = i32x8::splat(BLOCK_EXTENT);
+        let small = !(extent(x).simd_gt(limit) | extent(y).simd_gt(limit));
+        let (lo, hi) = (x_start - s(tile.x0), x_end - s(tile.x0));
+        // `blocks(lo, hi)`'s first block: `n` blocks, moved left off the tile's right edge.
+        let n = (hi - lo + i32x8::splat(LANES as i32)) >> 3;
+        let first = lo.min(s(TILE_SIZE) - (n << 3));
+        let shift = FIXED_ONE.trailing_zeros() as i32;
+        let half = i32x8::splat(FIXED_HALF);
+        let (cx, cy) = (
+            ((first + s(tile.x0)) << shift) + half,
+            (y_start << shift) + half,
+        );
+        let zero = i32x8::ZERO;
+        let mut set = Self {
+            small: 0,
+            large: 0,
+            at: [[0; LANES]; 3],
+            step_x: [[0; LANES]; 3],
+            step_y: [[0; LANES]; 3],
+            y_start: y_start.to_array(),
+            y_end: y_end.to_array(),
+            first: first.to_array(),
+            lo: lo.to_array(),
+            hi: hi.to_array(),
+        };
+        for i in 0..3 {
+            // `edge_terms` and `SmallEdges::new`, lane by lane.
+            let j = (i + 1) % 3;
+            let (dx, dy) = (x[j] - x[i], y[j] - y[i]);
+            let top_left = dy.simd_lt(zero) | (dy.simd_eq(zero) & dx.simd_gt(zero));
+            let bias = !top_left;
+            set.at[i] = (dx * (cy - y[i]) - dy * (cx - x[i]) + bias).to_array();
+            set.step_x[i] = ((zero - dy) << shift).to_array();
+            set.step_y[i] = (dx << shift).to_array();
+        }
+        let bits = |m: i32x8| m.to_bitmask() as u8;
+        set.small = bits(small & !empty);
+        set.large = bits(!small & !empty);
+        set
+    }
+
+    /// Lane `k`'s edges and span.
+    #[inline(always)]
+    fn lane(&self, k: usize) -> (SmallEdges, SmallSpan) {
+        let pick = |v: &[[i32; LANES]; 3]| [v[0][k], v[1][k], v[2][k]];
+        (
+            SmallEdges {
+                at: pick(&self.at),
+                step_x: pick(&self.step_x),
+                step_y: pick(&self.step_y),
+            },
+            SmallSpan {
+                y_start: self.y_start[k],
+                y_end: self.y_end[k],
+                first: self.first[k] as usize,
+                lo: self.lo[k] as usize,
+                hi: self.hi[k] as usize,
+            },
+        )
+    }
+}
+
+/// A set-up triangle's 16 dwords in memory order, as two rows of eight.
+#[inline(always)]
+fn raster_tri_dwords(t: &RasterTri) -> [[u32; LANES]; 2] {
+    let pair = |a: u16, b: u16| u32::from(a) | (u32::from(b) << 16);
+    [
+        [
+            t.x[0] as u32,
+            t.x[1] as u32,
+            t.x[2] as u32,
+            t.y[0] as u32,
+            t.y[1] as u32,
+            t.y[2] as u32,
+            t.z[0].to_bits(),
+            t.z[1].to_bits(),
+        ],
+        [
+            t.z[2].to_bits(),
+            pair(t.bbox[0], t.bbox[1]),
+            pair(t.bbox[2], t.bbox[3]),
+            t.verts[0],
+            t.verts[1],
+            t.verts[2],
+            t.face,
+            t.side,
+        ],
+    ]
 }
 
 /// One edge function `E(P) = (Xj - Xi)(Py - Yi) - (Yj - Yi)(Px - Xi)` at pixel centers,
@@ -357,7 +533,25 @@ struct Target<'a> {
     oy: f32,
 }
 
-impl Target<'_> {
+impl<'a> Target<'a> {
+    /// The target of triangle `tri` with id `id` in the tile's buffers.
+    #[inline(always)]
+    fn new(tile: &'a TileRectPx, tri: &RasterTri, id: u32, buf: &'a mut TileBuffers) -> Self {
+        let [z0, zx, zy] = tri.z;
+        Self {
+            tile,
+            depth: &mut buf.depth,
+            ids: &mut buf.id,
+            coverage: buf.coverage.as_deref_mut(),
+            id,
+            z0,
+            zx,
+            zy,
+            ox: tri.x[0] as f32 / FIXED_ONE as f32,
+            oy: tri.y[0] as f32 / FIXED_ONE as f32,
+        }
+    }
+
     /// Depth-tests the lanes `mask` of tile row `y` (absolute), block at tile column `bx`.
     #[inline(always)]
     fn block<const COUNT: bool>(&mut self, y: i32, bx: usize, mask: u8) {
@@ -411,76 +605,20 @@ pub fn raster_triangle<const COUNT: bool>(
     if x_start > x_end || y_start > y_end {
         return;
     }
-    let [z0, zx, zy] = tri.z;
-    let mut target = Target {
-        tile,
-        depth: &mut buf.depth,
-        ids: &mut buf.id,
-        coverage: buf.coverage.as_deref_mut(),
-        id,
-        z0,
-        zx,
-        zy,
-        ox: tri.x[0] as f32 / FIXED_ONE as f32,
-        oy: tri.y[0] as f32 / FIXED_ONE as f32,
-    };
+    let mut target = Target::new(tile, tri, id, buf);
     // Tile columns of the clipped bounding box.
     let (lo, hi) = (x_start as usize - tile.x0, x_end as usize - tile.x0);
     if extent(&tri.x) <= BLOCK_EXTENT && extent(&tri.y) <= BLOCK_EXTENT {
-        // Edge values fit i32 here (see BLOCK_EXTENT): step them per block and per row.
         let first = blocks(lo, hi).next().unwrap_or(lo);
         let edges = SmallEdges::new(tri, (tile.x0 + first) as i32, y_start);
-        let step8 = EdgeBlock::delta(edges.step_x.map(|s| s * LANES as i32));
-        let step_y = EdgeBlock::delta(edges.step_y);
-        // The edges at the first block of the current row, as vectors: stepped by whole
-        // vectors, and the coverage stays a vector mask to the depth test's store.
-        let mut row = EdgeBlock::new(edges.at, edges.step_x);
-        if hi - lo < LANES {
-            // One block per row (most triangles of a finely tessellated mesh).
-            let columns = Mask8::from_bits(column_mask(first, lo, hi));
-            for y in y_start..=y_end {
-                // No branch on the mask: an empty row's masked test writes nothing, and costs
-                // less than the misprediction of a branch whose outcome differs per triangle.
-                target.block_mask::<COUNT>(y, first, row.covered() & columns);
-                row.step(&step_y);
-            }
-            return;
-        }
-        let mut columns = [Mask8::all_false(); TILE_SIZE / LANES];
-        let mut n = 0;
-        for (m, bx) in columns.iter_mut().zip(blocks(lo, hi)) {
-            *m = Mask8::from_bits(column_mask(bx, lo, hi));
-            n += 1;
-        }
-        if n <= BRANCHLESS_BLOCKS {
-            // Narrow: every block of every row, unconditionally (as in the one-block case).
-            for y in y_start..=y_end {
-                let mut e = row;
-                for (k, &columns) in columns[..n].iter().enumerate() {
-                    target.block_mask::<COUNT>(y, first + k * LANES, e.covered() & columns);
-                    e.step(&step8);
-                }
-                row.step(&step_y);
-            }
-            return;
-        }
-        for y in y_start..=y_end {
-            let mut e = row;
-            // A row of a triangle is one span: after covered blocks, the first empty block
-            // ends the row.
-            let mut inside = false;
-            for (k, &columns) in columns[..n].iter().enumerate() {
-                let mask = e.covered() & columns;
-                if mask.any() {
-                    target.block_mask::<COUNT>(y, first + k * LANES, mask);
-                    inside = true;
-                } else if inside {
-                    break;
-                }
-                e.step(&step8);
-            }
-            row.step(&step_y);
-        }
+        let span = SmallSpan {
+            y_start,
+            y_end,
+            first,
+            lo,
+            hi,
+        };
+        raster_small::<COUNT>(&mut target, &edges, &span);
         return;
     }
     let edges = [Edge::new(tri, 0), Edge::new(tri, 1), Edge::new(tri, 2)];
@@ -516,6 +654,81 @@ pub fn raster_triangle<const COUNT: bool>(
         for bx in blocks(l, h) {
             target.block::<COUNT>(y, bx, column_mask(bx, l, h));
         }
+    }
+}
+
+/// Where a small triangle's blocks are: rows `y_start..=y_end` (absolute), tile columns
+/// `lo..=hi` of its clipped box, whose first 8-pixel block starts at tile column `first`.
+struct SmallSpan {
+    y_start: i32,
+    y_end: i32,
+    first: usize,
+    lo: usize,
+    hi: usize,
+}
+
+/// The small-triangle path of [`raster_triangle`], from its preamble: `edges` at the first
+/// block of the first row.
+#[inline(always)]
+fn raster_small<const COUNT: bool>(target: &mut Target, edges: &SmallEdges, span: &SmallSpan) {
+    let &SmallSpan {
+        y_start,
+        y_end,
+        first,
+        lo,
+        hi,
+    } = span;
+    // Edge values fit i32 here (see BLOCK_EXTENT): step them per block and per row.
+    let step8 = EdgeBlock::delta(edges.step_x.map(|s| s * LANES as i32));
+    let step_y = EdgeBlock::delta(edges.step_y);
+    // The edges at the first block of the current row, as vectors: stepped by whole
+    // vectors, and the coverage stays a vector mask to the depth test's store.
+    let mut row = EdgeBlock::new(edges.at, edges.step_x);
+    if hi - lo < LANES {
+        // One block per row (most triangles of a finely tessellated mesh).
+        let columns = Mask8::from_bits(column_mask(first, lo, hi));
+        for y in y_start..=y_end {
+            // No branch on the mask: an empty row's masked test writes nothing, and costs
+            // less than the misprediction of a branch whose outcome differs per triangle.
+            target.block_mask::<COUNT>(y, first, row.covered() & columns);
+            row.step(&step_y);
+        }
+        return;
+    }
+    let mut columns = [Mask8::all_false(); TILE_SIZE / LANES];
+    let mut n = 0;
+    for (m, bx) in columns.iter_mut().zip(blocks(lo, hi)) {
+        *m = Mask8::from_bits(column_mask(bx, lo, hi));
+        n += 1;
+    }
+    if n <= BRANCHLESS_BLOCKS {
+        // Narrow: every block of every row, unconditionally (as in the one-block case).
+        for y in y_start..=y_end {
+            let mut e = row;
+            for (k, &columns) in columns[..n].iter().enumerate() {
+                target.block_mask::<COUNT>(y, first + k * LANES, e.covered() & columns);
+                e.step(&step8);
+            }
+            row.step(&step_y);
+        }
+        return;
+    }
+    for y in y_start..=y_end {
+        let mut e = row;
+        // A row of a triangle is one span: after covered blocks, the first empty block
+        // ends the row.
+        let mut inside = false;
+        for (k, &columns) in columns[..n].iter().enumerate() {
+            let mask = e.covered() & columns;
+            if mask.any() {
+                target.block_mask::<COUNT>(y, first + k * LANES, mask);
+                inside = true;
+            } else if inside {
+                break;
+            }
+            e.step(&step8);
+        }
+        row.step(&step_y);
     }
 }
 
@@ -799,6 +1012,105 @@ mod tests {
         prefetch_l2_at(tris.as_ptr().wrapping_add(1 << 20));
         prefetch_l2_at(std::ptr::null::<u8>().wrapping_sub(64));
         assert_eq!(tris, copy);
+    }
+
+    /// The batched rasterization ([`raster_list`]: eight preambles at once) writes the same
+    /// depths, ids and coverage counts as [`raster_triangle`] on each triangle in turn, for
+    /// overlapping triangles of every size (sub-pixel to larger than the block path's limit),
+    /// inside, across and outside a partial tile, in groups of eight and a partial last one.
+    #[test]
+    fn batched_raster_equals_one_triangle_at_a_time() {
+        let (width, height) = (300, 356);
+        let tile = TileRectPx {
+            x0: 128,
+            y0: 256,
+            w: 128,
+            h: 100,
+        };
+        let mut state = 0x853c_49e6_748f_ea9bu64;
+        let mut next = |m: u32| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state % u64::from(m)) as i32
+        };
+        let mut tris = Vec::new();
+        let mut sizes = [0usize; 3];
+        while tris.len() < 301 {
+            // Extents up to 2, 40 and 200 pixels, around a point near the tile.
+            let reach = [2, 40, 200][tris.len() % 3] * FIXED_ONE;
+            let (cx, cy) = (
+                (100 + next(190)) * FIXED_ONE + next(FIXED_ONE as u32),
+                (230 + next(150)) * FIXED_ONE + next(FIXED_ONE as u32),
+            );
+            let mut x = [0; 3].map(|_| cx + next(reach as u32 + 1) - reach / 2);
+            let mut y = [0; 3].map(|_| cy + next(reach as u32 + 1) - reach / 2);
+            if tris.len() % 4 < 2 {
+                // On half-pixel steps: edges through pixel centers, horizontal and vertical
+                // ones, where the fill rule decides.
+                x = x.map(|v| v & !(FIXED_HALF - 1));
+                y = y.map(|v| v & !(FIXED_HALF - 1));
+            }
+            let area2 = i64::from(x[1] - x[0]) * i64::from(y[2] - y[0])
+                - i64::from(y[1] - y[0]) * i64::from(x[2] - x[0]);
+            if area2 == 0 {
+                continue;
+            }
+            if area2 < 0 {
+                x.swap(1, 2);
+                y.swap(1, 2);
+            }
+            let fixed = |v: i32| crate::fixed::Fixed::from_pixels(v as f32 / 256.0).unwrap();
+            let lo = |v: [i32; 3]| fixed(v[0].min(v[1]).min(v[2])).first_center_at_or_after();
+            let hi = |v: [i32; 3]| fixed(v[0].max(v[1]).max(v[2])).last_center_at_or_before();
+            let bbox = [
+                lo(x).max(0),
+                lo(y).max(0),
+                hi(x).min(width - 1),
+                hi(y).min(height - 1),
+            ];
+            if bbox[0] > bbox[2] || bbox[1] > bbox[3] {
+                continue;
+            }
+            sizes[usize::from(extent(&x) > 8 * FIXED_ONE)
+                + usize::from(extent(&x) > BLOCK_EXTENT)] += 1;
+            let z = |v: i32| v as f32 / 1000.0;
+            tris.push(RasterTri {
+                x,
+                y,
+                z: [
+                    z(next(1000)),
+                    z(next(21) - 10) / 8.0,
+                    z(next(21) - 10) / 8.0,
+                ],
+                bbox: bbox.map(|v| v as u16),
+                verts: [0; 3],
+                face: 0,
+                side: 0,
+            });
+        }
+        assert!(sizes.iter().all(|&n| n > 30), "every size class: {sizes:?}");
+        let list: Vec<u32> = (0..tris.len() as u32).collect();
+        for count in [false, true] {
+            let (mut batched, mut single) = (TileBuffers::new(count), TileBuffers::new(count));
+            raster_list(&tile, 3, &tris, &list, &mut batched, None);
+            for (i, tri) in tris.iter().enumerate() {
+                let id = triangle_id(3, i as u32);
+                if count {
+                    raster_triangle::<true>(&tile, tri, id, &mut single);
+                } else {
+                    raster_triangle::<false>(&tile, tri, id, &mut single);
+                }
+            }
+            let drawn = single.id.iter().filter(|&&t| t != NO_TRIANGLE).count();
+            assert!(drawn > TILE_PIXELS / 2, "{drawn} pixels drawn");
+            assert_eq!(batched.id, single.id);
+            assert_eq!(
+                batched.depth.map(f32::to_bits),
+                single.depth.map(f32::to_bits)
+            );
+            assert_eq!(batched.coverage, single.coverage);
+        }
     }
 
     /// The i32 edges of the block path are the i64 edges of the span path, at every pixel a
