@@ -112,11 +112,31 @@ impl Bins {
     }
 
     /// [`Bins::build`] in place, reusing the allocations.
+    ///
+    /// Consecutive triangles of a mesh mostly fall in the same single tile, so both passes
+    /// keep the current single tile's count (first pass) or next slot (second pass) in a
+    /// register and write it back when the tile changes: a counter in memory, incremented by
+    /// every triangle, made each increment wait for the one before (on the 1M-triangle frame
+    /// binning took 5% of the time).
     pub fn rebuild(&mut self, grid: &TileGrid, rects: &[TileRect]) {
         let counts = &mut self.offsets;
         counts.clear();
         counts.resize(grid.len() + 1, 0);
+        let single = |r: &TileRect| {
+            (r.x0 == r.x1 && r.y0 == r.y1)
+                .then(|| usize::from(r.y0) * grid.tiles_x + usize::from(r.x0))
+        };
+        // Pass 1: counts, shifted by one (`counts[t + 1]` for tile `t`).
+        let (mut tile, mut run) = (0, 0);
         for r in rects {
+            if let Some(t) = single(r) {
+                if t != tile {
+                    counts[tile + 1] += run;
+                    (tile, run) = (t, 0);
+                }
+                run += 1;
+                continue;
+            }
             for ty in r.y0..=r.y1 {
                 let row = usize::from(ty) * grid.tiles_x;
                 for tx in r.x0..=r.x1 {
@@ -124,6 +144,7 @@ impl Bins {
                 }
             }
         }
+        counts[tile + 1] += run;
         for t in 1..counts.len() {
             counts[t] += counts[t - 1];
         }
@@ -133,7 +154,20 @@ impl Bins {
         let items = &mut self.items;
         items.clear();
         items.resize(counts[grid.len()] as usize, 0);
+        // Pass 2: each triangle into its tiles' next slots, `fill[t]`.
+        let (mut tile, mut slot) = (0, fill[0]);
         for (i, r) in rects.iter().enumerate() {
+            if let Some(t) = single(r) {
+                if t != tile {
+                    fill[tile] = slot;
+                    (tile, slot) = (t, fill[t]);
+                }
+                items[slot as usize] = i as u32;
+                slot += 1;
+                continue;
+            }
+            // The current tile's slot goes back to memory first: this triangle may be in it.
+            fill[tile] = slot;
             for ty in r.y0..=r.y1 {
                 let row = usize::from(ty) * grid.tiles_x;
                 for tx in r.x0..=r.x1 {
@@ -142,6 +176,7 @@ impl Bins {
                     *slot += 1;
                 }
             }
+            slot = fill[tile];
         }
     }
 
@@ -187,6 +222,66 @@ mod tests {
         let g = TileGrid::new(2 * T + 2, T / 2);
         assert_eq!((g.tiles_x, g.tiles_y, g.len()), (3, 1, 3));
         assert_eq!(g.rect(2), (2 * T, 0, 2, T / 2));
+    }
+
+    /// Runs of triangles in one tile, interleaved with triangles over several tiles (which
+    /// include the current run's tile or not), bin as the definition says: tile `t` lists,
+    /// in order, every triangle whose rectangle holds `t`.
+    #[test]
+    fn bins_follow_the_definition_across_runs_and_multi_tile_triangles() {
+        let g = TileGrid::new(5 * T + 3, 4 * T);
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = |m: u64| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state % m) as u16
+        };
+        let (tx, ty) = (g.tiles_x as u64, g.tiles_y as u64);
+        let mut rects = Vec::new();
+        let mut current = TileRect {
+            x0: 0,
+            y0: 0,
+            x1: 0,
+            y1: 0,
+        };
+        for _ in 0..3000 {
+            match next(10) {
+                // A new single tile, then the same one for a while.
+                0 => {
+                    let (x, y) = (next(tx), next(ty));
+                    current = TileRect {
+                        x0: x,
+                        y0: y,
+                        x1: x,
+                        y1: y,
+                    };
+                }
+                1 | 2 => {
+                    let (x0, y0) = (next(tx), next(ty));
+                    let (x1, y1) = (x0 + next(tx - u64::from(x0)), y0 + next(ty - u64::from(y0)));
+                    rects.push(TileRect { x0, y0, x1, y1 });
+                    continue;
+                }
+                _ => {}
+            }
+            rects.push(current);
+        }
+        let b = Bins::build(&g, &rects);
+        let mut total = 0;
+        for t in 0..g.len() {
+            let (x, y) = ((t % g.tiles_x) as u16, (t / g.tiles_x) as u16);
+            let want: Vec<u32> = (0..rects.len() as u32)
+                .filter(|&i| {
+                    let r = rects[i as usize];
+                    (r.x0..=r.x1).contains(&x) && (r.y0..=r.y1).contains(&y)
+                })
+                .collect();
+            assert_eq!(b.tile(t), want.as_slice(), "tile {t}");
+            total += want.len();
+        }
+        assert_eq!(b.len(), total);
+        assert!(total > rects.len(), "some triangles span several tiles");
     }
 
     #[test]
