@@ -267,6 +267,8 @@ impl SmallSetup8 {
         };
         let (a, b) = (rows(false), rows(true));
         let (x, y) = ([a[0], a[1], a[2]], [a[3], a[4], a[5]]);
+        // The box's u16 pairs; the high halves are below 2^15 (image sides at most 16384), so
+        // the arithmetic shift is the logical one.
         let low = i32x8::splat(0xffff);
         let (bx0, by0, bx1, by1) = (b[1] & low, b[1] >> 16i32, b[2] & low, b[2] >> 16i32);
         let s = |v: usize| i32x8::splat(v as i32);

@@ -1,8 +1,10 @@
 //! SIMD in one room: the 8-lane types the shading kernel is written in.
 //!
-//! Every use of `wide` in the crate is in this file. [`F32x8`] is eight f32 lanes, [`Mask8`]
-//! a per-lane condition, [`Vec3x8`] eight 3-vectors in structure-of-arrays form. The kernel
-//! reads like the scalar formula on these types.
+//! [`F32x8`] is eight f32 lanes, [`Mask8`] a per-lane condition, [`Vec3x8`] eight 3-vectors
+//! in structure-of-arrays form. The kernel (and the 8-lane vertex stage) reads like the
+//! scalar formula on these types. `wide` is used directly elsewhere only for integer lanes
+//! and transposes in setup (`setup8`) and the raster (`SmallSetup8`), and for the 16-lane
+//! AVX-512 kernel (`shade16`).
 //!
 //! `wide` chooses its instructions when the crate is compiled: with AVX2 and FMA enabled
 //! (`-C target-cpu=x86-64-v3`, this repository's default, see `.cargo/config.toml` and
