@@ -23,8 +23,7 @@ use crate::bin::TILE_SIZE;
 use crate::camera::EyeRays;
 use crate::fixed::{FIXED_HALF, FIXED_ONE};
 use crate::setup::{
-    EXTRA_VERTEX, LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, ShadeTri, VertexSource,
-    is_top_left,
+    LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, ShadeTri, VertexSource, is_top_left,
 };
 use crate::simd::{EdgeBlock, F32x8, LANES, Mask8, Vec3x8, depth_test8, lanes_not_equal};
 
@@ -120,16 +119,6 @@ fn prefetch<T>(r: &T) {
     let _ = r;
 }
 
-/// Like [`prefetch`], toward L2 only, and of any address, valid or not (a prefetch never
-/// faults).
-#[inline(always)]
-fn prefetch_l2_at<T>(p: *const T) {
-    #[cfg(target_arch = "x86_64")]
-    prefetch_hint::<{ std::arch::x86_64::_MM_HINT_T1 }, T>(p);
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = p;
-}
-
 /// Like [`prefetch`], but for writing: the lines arrive owned (`prefetchw`), so that the
 /// first store to each does not wait for it. `r` may be uninitialized memory.
 #[inline(always)]
@@ -158,26 +147,21 @@ fn prefetch_hint<const H: i32, T>(r: *const T) {
     }
 }
 
-/// Rasterizes every triangle binned into this tile, chunk after chunk, in order. With
-/// `shading`, each triangle's vertex attributes are prefetched toward L2 for the resolve that
-/// follows ([`SurfaceSource::prefetch_attributes`]); `None` rasterizes without the hints.
+/// Rasterizes every triangle binned into this tile, chunk after chunk, in order.
+///
+/// (Until the eighth sitting it also prefetched each triangle's vertex attributes toward L2
+/// for the resolve: worth 4% of the 1M-triangle frame on a host with 2 MiB of L2 per core,
+/// a loss on the present one with 1 MiB, where the hints evicted the tile's own data;
+/// BENCHMARKS.md, "What the eighth sitting changed".)
 #[inline(always)]
 pub fn raster_tile(
     tile: &TileRectPx,
     tile_index: usize,
     chunks: &[SetupChunk],
     buf: &mut TileBuffers,
-    shading: Option<&SurfaceSource>,
 ) {
     for (c, chunk) in chunks.iter().enumerate() {
-        raster_list(
-            tile,
-            c,
-            &chunk.raster,
-            chunk.bins.tile(tile_index),
-            buf,
-            shading,
-        );
+        raster_list(tile, c, &chunk.raster, chunk.bins.tile(tile_index), buf);
     }
 }
 
@@ -192,7 +176,6 @@ fn raster_list(
     raster: &[RasterTri],
     list: &[u32],
     buf: &mut TileBuffers,
-    shading: Option<&SurfaceSource>,
 ) {
     for (g, group) in list.chunks(LANES).enumerate() {
         // Eight triangles' small-path preambles at once (a last, partial group padded
@@ -221,10 +204,6 @@ fn raster_list(
                 } else {
                     raster_triangle::<false>(tile, tri, id, buf);
                 }
-            }
-            // Every triangle's, won or not: tracking the depth tests' wins cost more.
-            if let Some(src) = shading {
-                src.prefetch_attributes(tri);
             }
         }
     }
@@ -769,28 +748,6 @@ impl SurfaceSource<'_> {
         )
     }
 
-    /// Asks for the cache lines of the attributes that [`SurfaceSource::shade_tri`] reads for
-    /// `tri`'s vertices (not its clipped ones), toward L2.
-    #[inline(always)]
-    pub fn prefetch_attributes(&self, tri: &RasterTri) {
-        if self.faces.is_some() {
-            return;
-        }
-        let v = &self.vertices;
-        let (screen, b, a) = (v.vertices.screen.as_ptr(), v.b.as_ptr(), v.a.as_ptr());
-        for r in tri.verts {
-            // Addresses, not references: a prefetch needs no valid one, so there is no
-            // bounds check to pay. A clipped vertex (`EXTRA_VERTEX`) lives elsewhere; with the
-            // flag cleared its reference names some other vertex, a wasted hint at worst.
-            let i = (r & !EXTRA_VERTEX) as usize;
-            prefetch_l2_at(screen.wrapping_add(i));
-            prefetch_l2_at(b.wrapping_add(i));
-            if self.rays.is_none() {
-                prefetch_l2_at(a.wrapping_add(i));
-            }
-        }
-    }
-
     /// Flat shading: the color of the side of `tri` that is seen (`None` when the mode is not
     /// flat, or the face is unknown).
     #[must_use]
@@ -1006,13 +963,17 @@ mod tests {
         let copy = tris.clone();
         for t in &tris {
             prefetch(t);
-            prefetch_l2_at(t);
+            prefetch_for_write(t);
         }
         prefetch(&tris[2].side);
-        prefetch_l2_at(&tris[2].side);
-        // Addresses past the end, or far off, as the attribute prefetches may form.
-        prefetch_l2_at(tris.as_ptr().wrapping_add(1 << 20));
-        prefetch_l2_at(std::ptr::null::<u8>().wrapping_sub(64));
+        prefetch_for_write(&tris[2].side);
+        // Addresses past the end, or far off: `prefetch_hint` takes any address.
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_MM_HINT_ET0, _MM_HINT_T1};
+            prefetch_hint::<_MM_HINT_T1, _>(tris.as_ptr().wrapping_add(1 << 20));
+            prefetch_hint::<_MM_HINT_ET0, u8>(std::ptr::null::<u8>().wrapping_sub(64));
+        }
         assert_eq!(tris, copy);
     }
 
@@ -1095,7 +1056,7 @@ mod tests {
         let list: Vec<u32> = (0..tris.len() as u32).collect();
         for count in [false, true] {
             let (mut batched, mut single) = (TileBuffers::new(count), TileBuffers::new(count));
-            raster_list(&tile, 3, &tris, &list, &mut batched, None);
+            raster_list(&tile, 3, &tris, &list, &mut batched);
             for (i, tri) in tris.iter().enumerate() {
                 let id = triangle_id(3, i as u32);
                 if count {

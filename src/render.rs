@@ -379,8 +379,7 @@ impl Prepared {
     #[inline(always)]
     pub fn raster(&self, t: usize, buffers: &mut TileBuffers) {
         buffers.clear();
-        let src = self.source();
-        raster_tile(&self.tile_rect(t), t, &self.chunks, buffers, Some(&src));
+        raster_tile(&self.tile_rect(t), t, &self.chunks, buffers);
     }
 
     /// Resolves and shades rasterized tile `t` into its RGB block (`TILE_SIZE` per row),
