@@ -8,7 +8,7 @@
 //! once per vertex, spares setup three divisions per triangle (a vertex of a closed mesh is
 //! shared by about six triangles). All objects' vertices land in one buffer, object after
 //! object; the work is split into fixed-size chunks run in parallel, so the result does not
-//! depend on the number of threads. Vertices go 8 at a time through one `F32x8` lane each
+//! depend on the number of threads. Vertices go 8 at a time, one per `F32x8` lane
 //! (`transform8`), with the same operations as the one-vertex path (`transform_one`, which
 //! takes a run's last few), so the same bits.
 
