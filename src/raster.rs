@@ -24,6 +24,7 @@ use crate::camera::EyeRays;
 use crate::fixed::{FIXED_HALF, FIXED_ONE};
 use crate::setup::{
     LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, ShadeTri, VertexSource, is_top_left,
+    raster_tri_to_dwords,
 };
 use crate::simd::{EdgeBlock, F32x8, LANES, Mask8, Vec3x8, depth_test8, lanes_not_equal};
 
@@ -129,16 +130,16 @@ pub(crate) fn prefetch_for_write<T>(r: &T) {
     let _ = r;
 }
 
-/// A prefetch of the (first 128 bytes of the) `T` at `r`, with hint `H`.
+/// A prefetch of (the first 128 bytes of) `*r`, with hint `H`.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn prefetch_hint<const H: i32, T>(r: *const T) {
+fn prefetch_hint<const H: i32, T>(r: &T) {
     use std::arch::x86_64::_mm_prefetch;
-    let p = r.cast::<i8>();
+    let p = std::ptr::from_ref(r).cast::<i8>();
     #[allow(unsafe_code)]
     // SAFETY: a prefetch is only a hint: it never faults, reads no value into the program
-    // and writes no memory, whatever the address (valid or not, which is why `r` may be
-    // any pointer); `wrapping_add` forms the second address without UB.
+    // and writes no memory, whatever the address; `p` comes from a live reference and
+    // `wrapping_add` forms the second address without UB.
     unsafe {
         _mm_prefetch::<H>(p);
         if size_of::<T>() > 64 {
@@ -239,7 +240,7 @@ impl SmallSetup8 {
         // Each triangle's 16 dwords as two rows, transposed into one vector per field.
         let rows = |second: bool| {
             u32x8::transpose(tris.map(|t| {
-                let [a, b] = raster_tri_dwords(t);
+                let [a, b] = raster_tri_to_dwords(t);
                 u32x8::new(if second { b } else { a })
             }))
             .map(wide::bytemuck::cast::<u32x8, i32x8>)
@@ -317,34 +318,6 @@ impl SmallSetup8 {
             },
         )
     }
-}
-
-/// A set-up triangle's 16 dwords in memory order, as two rows of eight.
-#[inline(always)]
-fn raster_tri_dwords(t: &RasterTri) -> [[u32; LANES]; 2] {
-    let pair = |a: u16, b: u16| u32::from(a) | (u32::from(b) << 16);
-    [
-        [
-            t.x[0] as u32,
-            t.x[1] as u32,
-            t.x[2] as u32,
-            t.y[0] as u32,
-            t.y[1] as u32,
-            t.y[2] as u32,
-            t.z[0].to_bits(),
-            t.z[1].to_bits(),
-        ],
-        [
-            t.z[2].to_bits(),
-            pair(t.bbox[0], t.bbox[1]),
-            pair(t.bbox[2], t.bbox[3]),
-            t.verts[0],
-            t.verts[1],
-            t.verts[2],
-            t.face,
-            t.side,
-        ],
-    ]
 }
 
 /// One edge function `E(P) = (Xj - Xi)(Py - Yi) - (Yj - Yi)(Px - Xi)` at pixel centers,
@@ -945,7 +918,7 @@ mod tests {
     use super::*;
 
     /// Prefetching changes nothing, even for the last element of an allocation, whose second
-    /// prefetched line lies past its end, or for an address outside any allocation.
+    /// prefetched line lies past its end.
     #[test]
     fn prefetch_is_only_a_hint() {
         let tris = vec![
@@ -967,13 +940,6 @@ mod tests {
         }
         prefetch(&tris[2].side);
         prefetch_for_write(&tris[2].side);
-        // Addresses past the end, or far off: `prefetch_hint` takes any address.
-        #[cfg(target_arch = "x86_64")]
-        {
-            use std::arch::x86_64::{_MM_HINT_ET0, _MM_HINT_T1};
-            prefetch_hint::<_MM_HINT_T1, _>(tris.as_ptr().wrapping_add(1 << 20));
-            prefetch_hint::<_MM_HINT_ET0, u8>(std::ptr::null::<u8>().wrapping_sub(64));
-        }
         assert_eq!(tris, copy);
     }
 

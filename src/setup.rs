@@ -407,6 +407,36 @@ impl Setup8 {
     }
 }
 
+/// A set-up triangle's 16 dwords in memory order, as two rows of eight: the inverse of
+/// [`raster_tri_from_dwords`] (the raster transposes them into one vector per field).
+#[inline(always)]
+#[must_use]
+pub(crate) fn raster_tri_to_dwords(t: &RasterTri) -> [[u32; BATCH]; 2] {
+    let pair = |a: u16, b: u16| u32::from(a) | (u32::from(b) << 16);
+    [
+        [
+            t.x[0] as u32,
+            t.x[1] as u32,
+            t.x[2] as u32,
+            t.y[0] as u32,
+            t.y[1] as u32,
+            t.y[2] as u32,
+            t.z[0].to_bits(),
+            t.z[1].to_bits(),
+        ],
+        [
+            t.z[2].to_bits(),
+            pair(t.bbox[0], t.bbox[1]),
+            pair(t.bbox[2], t.bbox[3]),
+            t.verts[0],
+            t.verts[1],
+            t.verts[2],
+            t.face,
+            t.side,
+        ],
+    ]
+}
+
 /// A set-up triangle from its 16 dwords in memory order (see [`RasterTri`]'s fields).
 #[inline(always)]
 fn raster_tri_from_dwords(a: [u32; 8], b: [u32; 8]) -> RasterTri {
@@ -782,6 +812,32 @@ impl ShadeTri {
 mod tests {
     use super::*;
     use crate::fixed::MAX_COORD;
+
+    /// The dwords of a set-up triangle name its fields in memory order: written out and read
+    /// back, every field survives, sign bits, NaN payloads and both halves of each box pair
+    /// included.
+    #[test]
+    fn dwords_round_trip() {
+        let tri = RasterTri {
+            x: [-1, i32::MAX, 3],
+            y: [4, i32::MIN, -6],
+            z: [0.5, -0.0, f32::from_bits(0x7fc0_1234)],
+            bbox: [1, u16::MAX, 16384, 7],
+            verts: [EXTRA_VERTEX | 5, 8, 9],
+            face: 10,
+            side: 11,
+        };
+        let [a, b] = raster_tri_to_dwords(&tri);
+        assert_eq!(&a[..3], &[u32::MAX, i32::MAX as u32, 3]);
+        assert_eq!(b[1], 1 | (u32::from(u16::MAX) << 16));
+        let back = raster_tri_from_dwords(a, b);
+        assert_eq!(back.z.map(f32::to_bits), tri.z.map(f32::to_bits));
+        assert_eq!((back.x, back.y, back.bbox), (tri.x, tri.y, tri.bbox));
+        assert_eq!(
+            (back.verts, back.face, back.side),
+            (tri.verts, tri.face, tri.side)
+        );
+    }
 
     /// The batch path ([`setup8`] and `Setup8::emit`) sets up exactly what [`setup_one`] does,
     /// bit for bit, for every cull mode: both facings, zero areas, boxes off the image, and
