@@ -464,13 +464,19 @@ pub fn depth_test8(
     ) else {
         return;
     };
+    // Both arrays are read and written whole (they are the tile's own), but not as
+    // `store(select(closer, new, load))`: LLVM turns that form into a masked store
+    // (`vmaskmovps`), which AMD's Zen cores run microcoded, about 10x slower than a store;
+    // on Zen 3 it was most of the rasterizer's time. Masked-off lanes get `z = +inf`, so the
+    // depth is `min` (`minps(a, b)` is `a < b ? a : b`: the same lanes as `closer`, NaN
+    // included) and the ids an and/or merge; both compile to plain stores.
     let old = f32x8::new(*d);
-    let closer = z.0.simd_lt(old) & mask.0;
-    *d = closer.select(z.0, old).to_array();
-    let old_ids: f32x8 = wide::bytemuck::cast(wide::u32x8::new(*t));
-    let new_ids: f32x8 = wide::bytemuck::cast(wide::u32x8::splat(id));
-    let merged: wide::u32x8 = wide::bytemuck::cast(closer.select(new_ids, old_ids));
-    *t = merged.to_array();
+    let z = mask.0.select(z.0, f32x8::splat(f32::INFINITY));
+    let closer = z.simd_lt(old);
+    *d = z.fast_min(old).to_array();
+    let old_ids = wide::u32x8::new(*t);
+    let closer: wide::u32x8 = wide::bytemuck::cast(closer);
+    *t = (old_ids ^ ((old_ids ^ wide::u32x8::splat(id)) & closer)).to_array();
 }
 
 /// Bit `i` set where `ids[i] != none`: which lanes of a segment are covered.
@@ -970,5 +976,54 @@ mod tests {
         let px = pack_rgba8(F32x8::ONE, F32x8::splat(0.5), F32x8::ZERO);
         assert_eq!(px, [0xff00_80ff; 8]);
         assert_eq!(F32x8::load(&[1.0; 7], 0), None);
+    }
+
+    /// The depth test against its definition (`z < depth` on the lanes of the mask, nothing
+    /// else written), on the values where a min/merge formulation could go wrong: NaN, ties,
+    /// signed zeros, infinities, masked-off lanes nearer than the depth.
+    #[test]
+    fn depth_test_is_less_on_masked_lanes() {
+        let specials = [
+            f32::NAN,
+            0.0,
+            -0.0,
+            0.5,
+            0.25,
+            1.0,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            -1.0,
+            1e-30,
+        ];
+        for (k, &old) in specials.iter().enumerate() {
+            for mask in [0u8, 0xff, 0b1010_0110, 0b0101_1001] {
+                let z: [f32; LANES] = std::array::from_fn(|i| specials[(i + k) % specials.len()]);
+                let mut depth = [old; LANES];
+                let mut ids: [u32; LANES] = std::array::from_fn(|i| 100 + i as u32);
+                depth_test8(
+                    &mut depth,
+                    &mut ids,
+                    0,
+                    F32x8::new(z),
+                    7,
+                    Mask8::from_bits(mask),
+                );
+                for i in 0..LANES {
+                    let pass = mask & (1 << i) != 0 && z[i] < old;
+                    let (d, id) = if pass {
+                        (z[i], 7)
+                    } else {
+                        (old, 100 + i as u32)
+                    };
+                    assert_eq!(
+                        depth[i].to_bits(),
+                        d.to_bits(),
+                        "depth {old} z {} lane {i}",
+                        z[i]
+                    );
+                    assert_eq!(ids[i], id, "id, depth {old} z {} lane {i}", z[i]);
+                }
+            }
+        }
     }
 }
