@@ -23,8 +23,12 @@ use crate::raster::Segment;
 use crate::shade16::Avx512;
 use crate::simd::{F32x8, LANES, Mask8, Power, Vec3x8, lanes_not_equal, pack_rgba8};
 
-/// Lights the SIMD kernel evaluates phase by phase (see `Lighting8::shade`).
-const LIGHT_GROUP: usize = 4;
+/// Lights the SIMD kernel evaluates phase by phase (see `Lighting8::shade`). Two, not four:
+/// four lights' values do not fit AVX2's 16 registers beside the point's, and the spills
+/// cost more than the extra overlap gains (shade bench on an AMD EPYC, Zen 3: 4 lights
+/// 105 -> 115 Mpx/s, 8 lights 52 -> 65; one light per group: 105 and 61). The 16-lane
+/// AVX-512 kernel (`shade16`), with 32 registers, keeps groups of four.
+const LIGHT_GROUP: usize = 2;
 
 /// Which implementation of the lighting equation runs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
