@@ -446,9 +446,10 @@ impl OneSide {
                 let inv = len2.rsqrt();
                 if let Some([a, b, c]) = light.attenuation {
                     let d = len2 * inv;
-                    gain[g] = F32x8::ONE
-                        / d.mul_add(F32x8::splat(c), F32x8::splat(b))
-                            .mul_add(d, F32x8::splat(a));
+                    gain[g] = d
+                        .mul_add(F32x8::splat(c), F32x8::splat(b))
+                        .mul_add(d, F32x8::splat(a))
+                        .recip();
                 }
                 n_dot_l[g] = n.dot(to_light) * inv;
                 l_dot_v = to_light.dot(v) * inv;
@@ -458,10 +459,14 @@ impl OneSide {
                 l_dot_v = l.dot(v);
             }
             base[g] = if self.blinn {
-                // A square root and a division, which run on the divider beside the FMA
-                // units: 8% faster here than a refined rsqrt (shade bench, 4 lights).
+                // A refined rsqrt, and the attenuation above a refined reciprocal: no square
+                // root or division per light. Zen 3's one divider (a square root every ~9
+                // cycles) was shared by three per light; the 10k frame's shading 26.7 -> 26.2
+                // ms (medians of 6 interleaved runs; on the Xeon host of the seventh sitting
+                // the square root and division had been 8% faster, before lights went in
+                // pairs).
                 let len2 = l_dot_v.mul_add(F32x8::splat(2.0), F32x8::splat(2.0));
-                (n_dot_l[g] + n_dot_v) / len2.max(F32x8::splat(1e-12)).sqrt()
+                (n_dot_l[g] + n_dot_v) * len2.max(F32x8::splat(1e-12)).rsqrt()
             } else {
                 (n_dot_l[g] + n_dot_l[g]).mul_add(n_dot_v, -l_dot_v)
             };

@@ -139,6 +139,18 @@ impl F32x8 {
         Self(u.mul_neg_add(y, y * f32x8::splat(1.5)))
     }
 
+    /// `1 / x`: the hardware estimate plus one Newton step (relative error about 2e-7 on
+    /// every build), without the divider. For `x` in `[2^-126, 2^126]`; beyond, infinite, zero
+    /// or NaN (callers keep `x` in range).
+    #[inline(always)]
+    #[must_use]
+    pub fn recip(self) -> Self {
+        let r = self.0.recip();
+        // r' = r (2 - x r) = r + r (1 - x r)
+        let e = self.0.mul_neg_add(r, f32x8::ONE);
+        Self(e.mul_add(r, r))
+    }
+
     /// `|x|` per lane.
     #[inline(always)]
     #[must_use]
