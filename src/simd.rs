@@ -918,6 +918,28 @@ mod tests {
     }
 
     #[test]
+    fn recip_is_refined() {
+        // Attenuation denominators span 1e-30 (c d^2 with d clamped) to beyond 1e30.
+        let values = [
+            1e-30f32,
+            1e-12,
+            0.37,
+            1.0,
+            1.0 + 1e-7,
+            3.0,
+            1234.5,
+            1e20,
+            1e30,
+        ];
+        for k in 0..values.len() {
+            let v: [f32; LANES] = std::array::from_fn(|i| values[(i + k) % values.len()]);
+            for (r, v) in F32x8::new(v).recip().to_array().iter().zip(v) {
+                assert!((r * v - 1.0).abs() < 5e-7, "{v}: {r}");
+            }
+        }
+    }
+
+    #[test]
     fn normalize_or_zero_never_makes_nan() {
         let v = Vec3x8::from_vecs([
             Vec3::ZERO,
