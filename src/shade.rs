@@ -461,7 +461,7 @@ impl OneSide {
             base[g] = if self.blinn {
                 // A refined rsqrt, and the attenuation above a refined reciprocal: no square
                 // root or division per light. Zen 3's one divider (a square root every ~9
-                // cycles) was shared by three per light; the 10k frame's shading 26.7 -> 26.2
+                // cycles) was shared by three per light; the 10k frame's shading 27.8 -> 26.2
                 // ms (medians of 6 interleaved runs; on the Xeon host of the seventh sitting
                 // the square root and division had been 8% faster, before lights went in
                 // pairs).
