@@ -460,8 +460,8 @@ impl OneSide {
             }
             base[g] = if self.blinn {
                 // A refined rsqrt, and the attenuation above a refined reciprocal: no square
-                // root or division per light. Zen 3's one divider (a square root every ~9
-                // cycles) was shared by three per light; the 10k frame's shading 27.8 -> 26.2
+                // root or division per light. Zen 3 has one unit for both, which each light
+                // used three times; the 10k frame's shading 27.8 -> 26.2
                 // ms (medians of 6 interleaved runs; on the Xeon host of the seventh sitting
                 // the square root and division had been 8% faster, before lights went in
                 // pairs).
@@ -513,11 +513,9 @@ impl OneSide {
             self.group::<LIGHT_GROUP>(l, pr, terms.power, &at, &mut color);
             (lights, products) = (rest, prest);
         }
-        match lights.len() {
-            3 => self.group::<3>(lights, products, terms.power, &at, &mut color),
-            2 => self.group::<2>(lights, products, terms.power, &at, &mut color),
-            1 => self.group::<1>(lights, products, terms.power, &at, &mut color),
-            _ => {}
+        // The rest (fewer than LIGHT_GROUP) one light at a time, in order.
+        for (l, pr) in lights.chunks(1).zip(products.chunks(1)) {
+            self.group::<1>(l, pr, terms.power, &at, &mut color);
         }
         Vec3x8 {
             x: color.x.saturate(),

@@ -478,10 +478,12 @@ pub fn depth_test8(
     };
     // Both arrays are read and written whole (they are the tile's own), but not as
     // `store(select(closer, new, load))`: LLVM turns that form into a masked store
-    // (`vmaskmovps`), which AMD's Zen cores run microcoded, about 10x slower than a store;
-    // on Zen 3 it was most of the rasterizer's time. Masked-off lanes get `z = +inf`, so the
-    // depth is `min` (`minps(a, b)` is `a < b ? a : b`: the same lanes as `closer`, NaN
-    // included) and the ids an and/or merge; both compile to plain stores.
+    // (`vmaskmovps`), which AMD's Zen cores run microcoded; on Zen 3 the two masked stores
+    // were most of the rasterizer's time (the 10k frame's raster 18.9 -> 6.5 ms without
+    // them). Masked-off lanes get `z = +inf`, so the depth is `min` (`minps(a, b)` is
+    // `a < b ? a : b`: the same lanes as `closer`, NaN included) and the ids an and/xor
+    // merge; both compile to plain stores (`objdump -d` of the release binary shows no
+    // `maskmov` in `raster_as`).
     let old = f32x8::new(*d);
     let z = mask.0.select(z.0, f32x8::splat(f32::INFINITY));
     let closer = z.simd_lt(old);
