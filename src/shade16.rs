@@ -14,11 +14,12 @@
 //! What differs from the 8-lane kernel, by rounding only:
 //! - `1/sqrt` starts from `vrsqrt14ps` (14 bits, against about 12) and takes the same Newton
 //!   step: relative error about 1e-8 before rounding.
-//! - Blinn's `1/sqrt(2 + 2 l.v)` is the refined `vrsqrt14ps` above instead of a square root
-//!   and a division, and the attenuation `1/(a + b d + c d^2)` is `vrcp14ps` alone (relative
-//!   error below 2^-14, so a light's term is off by at most 6.1e-5 of full scale: ten lights
-//!   stay within a sixth of an 8-bit level). The divider does not get wider with the
-//!   registers; on 16 lanes it would be the bottleneck.
+//! - Blinn's `1/sqrt(2 + 2 l.v)` is the refined `vrsqrt14ps` above, like every `1/sqrt`.
+//! - The attenuation `1/(a + b d + c d^2)` is `vrcp14ps` alone, where the 8-lane kernel
+//!   refines `rcpps` with a Newton step (`F32x8::recip`): relative error below 2^-14, so a
+//!   light's term is off by at most 6.1e-5 of full scale and ten lights stay within a sixth
+//!   of an 8-bit level. Neither kernel uses the divider per light; it does not get wider
+//!   with the registers, and on 16 lanes it would be the bottleneck.
 //!
 //! It is held to the scalar reference by the same tests as the 8-lane kernel: a proptest of
 //! the kernel itself (`tests/kernel.rs`) and the whole-image comparison of every example.
