@@ -350,6 +350,9 @@ pub(crate) struct SideTerms {
     pub(crate) flip: bool,
     /// The specular power, planned for the side's shininess.
     pub(crate) power: Power,
+    /// For an even integer shininess `s`, the power `s / 2`: the 8-lane one-side kernel's
+    /// Blinn term is then `((n.h)^2)^(s/2)`, with `(n.h)^2` by a reciprocal, not a square root.
+    pub(crate) half_power: Option<Power>,
 }
 
 /// The kernel for the common case, 8 lanes that see the same side of the same object under
@@ -360,7 +363,9 @@ pub(crate) struct SideTerms {
 /// - the attenuation `1/(a + b d + c d^2)` with `d = |L|^2 / |L|`,
 /// - the specular base: Blinn `n.h = (n.l + n.v) / sqrt(2 + 2 l.v)` (as `vectors::halfway`,
 ///   zero where `l = -v`), Phong `r.v = 2 (n.l)(n.v) - l.v` (`r = 2(n.l)n - l` dotted with `v`),
-/// - the power by [`Power`] (repeated squaring for integer shininess),
+/// - the power by [`Power`] (repeated squaring for integer shininess); for an even integer
+///   shininess `s` Blinn's term is `((n.h)^2)^(s/2)`, `(n.h)^2 = (n.l + n.v)^2 / (2 + 2 l.v)`
+///   (zero where `n.h < 0`), by a reciprocal instead of a reciprocal square root,
 ///
 /// without forming `l`, `h` or `r` as vectors. The algebra is exact; only roundings differ
 /// from [`Lighting8::shade`], and both are held to the scalar reference by the same tests.
@@ -403,6 +408,10 @@ impl OneSide {
                     base: m.emission + m.ambient * ambient_sum,
                     flip: side.flip,
                     power: Power::new(m.shininess),
+                    half_power: Power::new(m.shininess)
+                        .integer()
+                        .filter(|n| n % 2 == 0 && *n > 0)
+                        .map(|n| Power::new((n / 2) as f32)),
                 }
             })
             .collect();
@@ -424,6 +433,7 @@ impl OneSide {
         lights: &[PlainLight],
         products: &[LightProducts],
         power: Power,
+        squared: bool,
         at: &Surface,
         color: &mut Vec3x8,
     ) {
@@ -464,8 +474,18 @@ impl OneSide {
                 // used three times; the 10k frame's shading 27.8 -> 26.2 ms (medians of 6
                 // interleaved runs; on the Xeon host of the seventh sitting the square root
                 // and division had been 8% faster, before lights went in pairs).
-                let len2 = l_dot_v.mul_add(F32x8::splat(2.0), F32x8::splat(2.0));
-                (n_dot_l[g] + n_dot_v) * len2.max(F32x8::splat(1e-12)).rsqrt()
+                let len2 = l_dot_v
+                    .mul_add(F32x8::splat(2.0), F32x8::splat(2.0))
+                    .max(F32x8::splat(1e-12));
+                let num = n_dot_l[g] + n_dot_v;
+                if squared {
+                    // `(n.h)^2 = num^2 / |l + v|^2`, zero where `n.h < 0` (which the power
+                    // takes as 0): no square root on the chain, and one squaring fewer.
+                    let num = num.max(F32x8::ZERO);
+                    num * num * len2.recip()
+                } else {
+                    num * len2.rsqrt()
+                }
             } else {
                 (n_dot_l[g] + n_dot_l[g]).mul_add(n_dot_v, -l_dot_v)
             };
@@ -504,17 +524,21 @@ impl OneSide {
         // `Lighting8::shade`: the chains of different lights are independent and overlap, and
         // a fixed group size lets the compiler keep each phase's values in registers.
         let at = Surface { p, n, v, n_dot_v };
+        let (power, squared) = match terms.half_power {
+            Some(half) if self.blinn => (half, true),
+            _ => (terms.power, false),
+        };
         let mut lights = self.lights.as_slice();
         let mut products = products;
         while lights.len() >= LIGHT_GROUP {
             let (l, rest) = lights.split_at(LIGHT_GROUP);
             let (pr, prest) = products.split_at(LIGHT_GROUP);
-            self.group::<LIGHT_GROUP>(l, pr, terms.power, &at, &mut color);
+            self.group::<LIGHT_GROUP>(l, pr, power, squared, &at, &mut color);
             (lights, products) = (rest, prest);
         }
         // The rest (fewer than LIGHT_GROUP) one light at a time, in order.
         for (l, pr) in lights.chunks(1).zip(products.chunks(1)) {
-            self.group::<1>(l, pr, terms.power, &at, &mut color);
+            self.group::<1>(l, pr, power, squared, &at, &mut color);
         }
         Vec3x8 {
             x: color.x.saturate(),

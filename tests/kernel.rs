@@ -340,3 +340,72 @@ fn one_and_two_threads_give_the_same_image() {
     let four = frame(4);
     assert_eq!(one, four);
 }
+
+/// Even integer shininess takes the one-side kernel's `((n.h)^2)^(s/2)` path, which forms
+/// `(n.h)^2` without a square root and must zero it where `n.h < 0`: normals over a whole
+/// sphere, seen from a viewer on both sides of the surface, against the reference at the
+/// peak, at the edge of the highlight, where `n.h < 0 < n.l` and where `l = -v`.
+#[test]
+fn even_shininess_blinn_matches_the_reference_over_all_normals() {
+    let light = Light {
+        source: LightSource::Point(Vec3::new(2.0, 1.0, 3.0)),
+        specular: Vec3::ONE,
+        diffuse: Vec3::splat(0.2),
+        attenuation: Vec3::new(1.0, 0.05, 0.01),
+        ..Light::default()
+    };
+    // The eye at the light's mirror point through the origin: lanes at the origin see
+    // `l = -v` exactly.
+    let eye = Vec3::new(-2.0, -1.0, -3.0);
+    let normals: Vec<Vec3> = (0..32 * 16)
+        .map(|k| {
+            let (theta, phi) = ((k / 32) as f32 * 0.2, (k % 32) as f32 * 0.196);
+            Vec3::new(
+                theta.sin() * phi.cos(),
+                theta.sin() * phi.sin(),
+                theta.cos(),
+            )
+        })
+        .collect();
+    let points: Vec<Vec3> = (0..normals.len())
+        .map(|k| {
+            if k % 5 == 0 {
+                Vec3::ZERO
+            } else {
+                Vec3::new((k % 7) as f32 * 0.3 - 1.0, (k % 3) as f32 * 0.5, 0.2)
+            }
+        })
+        .collect();
+    let (mut negative_lit, mut bright) = (0, 0);
+    for shininess in [2.0f32, 10.0, 40.0, 128.0, 300.0] {
+        let lighting = Lighting {
+            model: LightModel::default(),
+            lights: vec![light],
+            viewer: Viewer {
+                eye,
+                backward: Vec3::Z,
+            },
+        };
+        let front = Material {
+            specular: Vec3::ONE,
+            shininess,
+            ..Material::default()
+        };
+        let ctx = ShadeContext::new(lighting, vec![MaterialPair { front, back: front }], false);
+        for (p, n) in points.chunks(LANES).zip(normals.chunks(LANES)) {
+            for (q, m) in p.iter().zip(n) {
+                let l = (Vec3::new(2.0, 1.0, 3.0) - *q).normalize();
+                let v = (eye - *q).normalize_or_zero();
+                let h = (l + v).normalize_or_zero();
+                negative_lit += usize::from(m.dot(l) > 0.0 && m.dot(h) < 0.0);
+                bright += usize::from(m.dot(h) > 0.99);
+            }
+            let seg = segment(p, n, [0; LANES]);
+            let simd = ctx.shade_segment(Kernel::Simd8, &seg);
+            let scalar = ctx.shade_segment(Kernel::Scalar, &seg);
+            lanes_within_one(&simd, &scalar, &format!("shininess {shininess}: "))
+                .unwrap_or_else(|e| panic!("{e}"));
+        }
+    }
+    assert!(negative_lit > 0 && bright > 0, "{negative_lit} {bright}");
+}
