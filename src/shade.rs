@@ -350,8 +350,9 @@ pub(crate) struct SideTerms {
     pub(crate) flip: bool,
     /// The specular power, planned for the side's shininess.
     pub(crate) power: Power,
-    /// For an even integer shininess `s`, the power `s / 2`: the 8-lane one-side kernel's
-    /// Blinn term is then `((n.h)^2)^(s/2)`, with `(n.h)^2` by a reciprocal, not a square root.
+    /// Under Blinn, for an even integer shininess `s`, the power `s / 2`: the 8-lane one-side
+    /// kernel's term is then `((n.h)^2)^(s/2)`, with `(n.h)^2` by a reciprocal, not a square
+    /// root.
     pub(crate) half_power: Option<Power>,
 }
 
@@ -400,17 +401,19 @@ impl OneSide {
             })
             .collect();
         let ambient_sum = ambient_sum(l);
+        let blinn = l.model.specular == SpecularModel::Blinn;
         let terms = sides
             .iter()
             .map(|side| {
                 let m = &side.material;
+                let power = Power::new(m.shininess);
                 SideTerms {
                     base: m.emission + m.ambient * ambient_sum,
                     flip: side.flip,
-                    power: Power::new(m.shininess),
-                    half_power: Power::new(m.shininess)
+                    power,
+                    half_power: power
                         .integer()
-                        .filter(|n| n % 2 == 0 && *n > 0)
+                        .filter(|n| blinn && n % 2 == 0 && *n > 0)
                         .map(|n| Power::new((n / 2) as f32)),
                 }
             })
@@ -421,7 +424,7 @@ impl OneSide {
             eye: l.viewer.eye,
             backward: l.viewer.backward,
             local_viewer: l.model.local_viewer,
-            blinn: l.model.specular == SpecularModel::Blinn,
+            blinn,
             attenuate_ambient: l.model.attenuate_ambient,
         })
     }
@@ -524,10 +527,7 @@ impl OneSide {
         // `Lighting8::shade`: the chains of different lights are independent and overlap, and
         // a fixed group size lets the compiler keep each phase's values in registers.
         let at = Surface { p, n, v, n_dot_v };
-        let (power, squared) = match terms.half_power {
-            Some(half) if self.blinn => (half, true),
-            _ => (terms.power, false),
-        };
+        let (power, squared) = terms.half_power.map_or((terms.power, false), |h| (h, true));
         let mut lights = self.lights.as_slice();
         let mut products = products;
         while lights.len() >= LIGHT_GROUP {

@@ -14,7 +14,9 @@
 //! What differs from the 8-lane kernel, by rounding only:
 //! - `1/sqrt` starts from `vrsqrt14ps` (14 bits, against about 12) and takes the same Newton
 //!   step: relative error about 1e-8 before rounding.
-//! - Blinn's `1/sqrt(2 + 2 l.v)` is the refined `vrsqrt14ps` above, like every `1/sqrt`.
+//! - Blinn's `1/sqrt(2 + 2 l.v)` is the refined `vrsqrt14ps` above, like every `1/sqrt`,
+//!   for every shininess; the 8-lane kernel raises `(n.h)^2` (a refined `rcpps`) to half an
+//!   even integer shininess instead.
 //! - The attenuation `1/(a + b d + c d^2)` is `vrcp14ps` alone, where the 8-lane kernel
 //!   refines `rcpps` with a Newton step (`F32x8::recip`): relative error below 2^-14, so a
 //!   light's term is off by at most 6.1e-5 of full scale and ten lights stay within a sixth

@@ -347,8 +347,9 @@ fn one_and_two_threads_give_the_same_image() {
 /// peak, at the edge of the highlight, where `n.h < 0 < n.l` and where `l = -v`.
 #[test]
 fn even_shininess_blinn_matches_the_reference_over_all_normals() {
+    let at = Vec3::new(2.0, 1.0, 3.0);
     let light = Light {
-        source: LightSource::Point(Vec3::new(2.0, 1.0, 3.0)),
+        source: LightSource::Point(at),
         specular: Vec3::ONE,
         diffuse: Vec3::splat(0.2),
         attenuation: Vec3::new(1.0, 0.05, 0.01),
@@ -394,7 +395,7 @@ fn even_shininess_blinn_matches_the_reference_over_all_normals() {
         let ctx = ShadeContext::new(lighting, vec![MaterialPair { front, back: front }], false);
         for (p, n) in points.chunks(LANES).zip(normals.chunks(LANES)) {
             for (q, m) in p.iter().zip(n) {
-                let l = (Vec3::new(2.0, 1.0, 3.0) - *q).normalize();
+                let l = (at - *q).normalize();
                 let v = (eye - *q).normalize_or_zero();
                 let h = (l + v).normalize_or_zero();
                 negative_lit += usize::from(m.dot(l) > 0.0 && m.dot(h) < 0.0);
