@@ -331,6 +331,26 @@ pub(crate) struct LightProducts {
     pub(crate) ambient: Vec3,
 }
 
+/// [`LightProducts`] broadcast to 8 lanes, as the one-side kernel reads them: each term's
+/// multiply-add takes its factor straight from memory (on AVX2's 16 registers the broadcasts
+/// were separate instructions, 6 per light and segment).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LightProducts8 {
+    diffuse: Vec3x8,
+    specular: Vec3x8,
+    ambient: Vec3x8,
+}
+
+impl LightProducts8 {
+    fn splat(p: &LightProducts) -> Self {
+        Self {
+            diffuse: Vec3x8::splat(p.diffuse),
+            specular: Vec3x8::splat(p.specular),
+            ambient: Vec3x8::splat(p.ambient),
+        }
+    }
+}
+
 /// A light as the one-side kernel reads it: plain scalars, broadcast where they are used.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct PlainLight {
@@ -339,6 +359,8 @@ pub(crate) struct PlainLight {
     pub(crate) point: bool,
     /// `(a, b, c)`, or `None` when the attenuation is identically 1.
     pub(crate) attenuation: Option<[f32; 3]>,
+    /// The same, broadcast: the 8-lane kernel's multiply-adds read them from memory.
+    attenuation8: Option<[F32x8; 3]>,
 }
 
 /// What a side contributes that does not depend on the point, folded once.
@@ -397,6 +419,7 @@ impl OneSide {
                     at,
                     point,
                     attenuation,
+                    attenuation8: attenuation.map(|k| k.map(F32x8::splat)),
                 }
             })
             .collect();
@@ -434,7 +457,7 @@ impl OneSide {
     fn group<const K: usize>(
         &self,
         lights: &[PlainLight],
-        products: &[LightProducts],
+        products: &[LightProducts8],
         power: Power,
         squared: bool,
         at: &Surface,
@@ -442,7 +465,7 @@ impl OneSide {
     ) {
         let (Ok(lights), Ok(products)) = (
             <&[PlainLight; K]>::try_from(lights),
-            <&[LightProducts; K]>::try_from(products),
+            <&[LightProducts8; K]>::try_from(products),
         ) else {
             return;
         };
@@ -457,12 +480,9 @@ impl OneSide {
                 let to_light = Vec3x8::splat(light.at) - p;
                 let len2 = to_light.length_squared().max(F32x8::splat(1e-30));
                 let inv = len2.rsqrt();
-                if let Some([a, b, c]) = light.attenuation {
+                if let Some([a, b, c]) = light.attenuation8 {
                     let d = len2 * inv;
-                    gain[g] = d
-                        .mul_add(F32x8::splat(c), F32x8::splat(b))
-                        .mul_add(d, F32x8::splat(a))
-                        .recip();
+                    gain[g] = d.mul_add(c, b).mul_add(d, a).recip();
                 }
                 n_dot_l[g] = n.dot(to_light) * inv;
                 l_dot_v = to_light.dot(v) * inv;
@@ -501,10 +521,10 @@ impl OneSide {
                 .gt(F32x8::ZERO)
                 .select(base[g] * gain[g], F32x8::ZERO);
             let d = n_dot_l[g].max(F32x8::ZERO) * gain[g];
-            *color = Vec3x8::splat(pr.diffuse).mul_add(d, *color);
-            *color = Vec3x8::splat(pr.specular).mul_add(s, *color);
+            *color = pr.diffuse.mul_add(d, *color);
+            *color = pr.specular.mul_add(s, *color);
             if self.attenuate_ambient {
-                *color = Vec3x8::splat(pr.ambient).mul_add(gain[g], *color);
+                *color = pr.ambient.mul_add(gain[g], *color);
             }
         }
     }
@@ -512,7 +532,7 @@ impl OneSide {
     /// The clamped color of 8 points `p` with interpolated normals `n` (normalized here) that
     /// all see side `side`, whose light products are `products`.
     #[inline(always)]
-    fn shade(&self, p: Vec3x8, n: Vec3x8, side: usize, products: &[LightProducts]) -> Vec3x8 {
+    fn shade(&self, p: Vec3x8, n: Vec3x8, side: usize, products: &[LightProducts8]) -> Vec3x8 {
         let terms = &self.sides[side];
         let n = n.normalize_or_zero();
         let n = if terms.flip { -n } else { n };
@@ -580,6 +600,8 @@ pub struct ShadeContext {
     /// Per side and light (`side * lights + light`): `kd * Ld`, `ks * Ls` and `ka * La`, the
     /// products the kernel would otherwise form per segment.
     products: Vec<LightProducts>,
+    /// The same, broadcast for the one-side kernel.
+    products8: Vec<LightProducts8>,
     lighting8: Lighting8,
     /// The one-side kernel, when the lighting has no spot light.
     one_side: Option<OneSide>,
@@ -617,6 +639,7 @@ impl ShadeContext {
         Self {
             one_side: OneSide::new(&lighting, &sides),
             avx512: Avx512::detect(),
+            products8: products.iter().map(LightProducts8::splat).collect(),
             products,
             lighting8: Lighting8::new(&lighting),
             sides8: sides.iter().map(Material8::splat).collect(),
@@ -691,6 +714,14 @@ impl ShadeContext {
         &self.products[s * lights..(s + 1) * lights]
     }
 
+    /// [`ShadeContext::side_products`] broadcast, for the one-side kernel.
+    #[inline(always)]
+    fn side_products8(&self, side: u32) -> &[LightProducts8] {
+        let lights = self.lighting.lights.len();
+        let s = side as usize;
+        &self.products8[s * lights..(s + 1) * lights]
+    }
+
     /// Lights points `p` with interpolated normals `n` (normalized here; a zero normal stays
     /// zero) seen from the sides `side`, returning clamped linear colors.
     #[must_use]
@@ -753,15 +784,15 @@ impl ShadeContext {
     fn colors8(&self, p: Vec3x8, n: Vec3x8, sides: &[u32; LANES]) -> Vec3x8 {
         let products = self.products(sides);
         if let Some(one) = &self.one_side {
-            if let Some(pr) = products {
-                return one.shade(p, n, sides[0] as usize, pr);
+            if products.is_some() {
+                return one.shade(p, n, sides[0] as usize, self.side_products8(sides[0]));
             }
             // Two sides (a silhouette: an object and what lies behind it): the one-side
             // kernel once per side, each lane taking its own side's result.
             let (s0, s1) = (sides[0], sides[LANES - 1]);
             if sides.iter().all(|&x| x == s0 || x == s1) {
-                let c0 = one.shade(p, n, s0 as usize, self.side_products(s0));
-                let c1 = one.shade(p, n, s1 as usize, self.side_products(s1));
+                let c0 = one.shade(p, n, s0 as usize, self.side_products8(s0));
+                let c1 = one.shade(p, n, s1 as usize, self.side_products8(s1));
                 let first = Mask8::from_bools(std::array::from_fn(|i| sides[i] == s0));
                 return first.select3(c0, c1);
             }
