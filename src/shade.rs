@@ -351,7 +351,8 @@ impl LightProducts8 {
     }
 }
 
-/// A light as the one-side kernel reads it: plain scalars, broadcast where they are used.
+/// A light as the one-side kernel reads it: its position as plain scalars (broadcast where
+/// used), its attenuation also pre-broadcast.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct PlainLight {
     /// Position (point light) or unit direction toward the light (directional).
@@ -709,17 +710,21 @@ impl ShadeContext {
     /// The light products of side `side`, one per light.
     #[inline(always)]
     fn side_products(&self, side: u32) -> &[LightProducts] {
-        let lights = self.lighting.lights.len();
-        let s = side as usize;
-        &self.products[s * lights..(s + 1) * lights]
+        &self.products[self.side_lights(side)]
     }
 
     /// [`ShadeContext::side_products`] broadcast, for the one-side kernel.
     #[inline(always)]
     fn side_products8(&self, side: u32) -> &[LightProducts8] {
+        &self.products8[self.side_lights(side)]
+    }
+
+    /// Where side `side`'s per-light entries lie in the per-side-and-light tables.
+    #[inline(always)]
+    fn side_lights(&self, side: u32) -> std::ops::Range<usize> {
         let lights = self.lighting.lights.len();
         let s = side as usize;
-        &self.products8[s * lights..(s + 1) * lights]
+        s * lights..(s + 1) * lights
     }
 
     /// Lights points `p` with interpolated normals `n` (normalized here; a zero normal stays
