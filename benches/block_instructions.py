@@ -18,38 +18,16 @@ Needs valgrind and objdump. One thread. On perf_10k the two runs take about 1.5 
 
 import argparse
 import collections
-import os
 import re
 import subprocess
 import sys
-import tempfile
+
+from frame_instructions import callgrind, per_frame
 
 
 def instruction_counts(specula, scene, frames, function, workdir):
     """Executions of each instruction address of the functions matching `function`."""
-    out = os.path.join(workdir, f"callgrind.{frames}.out")
-    subprocess.run(
-        [
-            "valgrind",
-            "--tool=callgrind",
-            "--dump-instr=yes",
-            "--toggle-collect=specula::render::Renderer::render",
-            f"--callgrind-out-file={out}",
-            specula,
-            "render",
-            scene,
-            "-o",
-            os.path.join(workdir, "frame.png"),
-            "--frames",
-            str(frames),
-            "--threads",
-            "1",
-            "--json",
-        ],
-        check=True,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
+    out = callgrind(specula, scene, frames, 1, workdir, ["--dump-instr=yes"])
     counts = collections.Counter()
     names = {}
     current = ""
@@ -122,20 +100,18 @@ def main():
     p.add_argument("--top", type=int, default=16)
     p.add_argument("--disasm", type=int, default=0, metavar="K")
     args = p.parse_args()
-    a, b = args.frames
-    if b <= a:
-        sys.exit("block_instructions.py: --frames A B needs B > A")
-    with tempfile.TemporaryDirectory() as tmp:
-        lo = instruction_counts(args.specula, args.scene, a, args.function, tmp)
-        hi = instruction_counts(args.specula, args.scene, b, args.function, tmp)
-    per_frame = {k: (hi[k] - lo.get(k, 0)) / (b - a) for k in hi}
-    per_frame = {k: v for k, v in per_frame.items() if v > 0}
-    if not per_frame:
+    per_address = per_frame(
+        lambda n, tmp: instruction_counts(args.specula, args.scene, n, args.function, tmp),
+        args.frames,
+        "block_instructions.py",
+    )
+    per_address = {k: v for k, v in per_address.items() if v > 0}
+    if not per_address:
         sys.exit(f"block_instructions.py: no instructions of a function matching {args.function!r}")
     classes = collections.defaultdict(list)
-    for address, runs in per_frame.items():
+    for address, runs in per_address.items():
         classes[round(runs)].append(address)
-    total = sum(per_frame.values())
+    total = sum(per_address.values())
     print(f"{args.scene}: {args.function}: {total / 1e6:.1f} M instructions per frame")
     print(f"{'runs per frame':>15} {'instructions':>12} {'M per frame':>11} {'share':>6}  first address")
     ranked = sorted(classes.items(), key=lambda kv: -kv[0] * len(kv[1]))
@@ -145,7 +121,7 @@ def main():
             f"{runs:15,} {len(addresses):12} {n / 1e6:11.1f} {100 * n / total:5.1f}%  {min(addresses):#x}"
         )
     if args.disasm:
-        code = disassembly(args.specula, min(per_frame), max(per_frame))
+        code = disassembly(args.specula, min(per_address), max(per_address))
         for runs, addresses in ranked[: args.disasm]:
             print(f"\n== {len(addresses)} instructions run {runs:,} times per frame")
             for address in sorted(addresses):

@@ -22,20 +22,22 @@ import sys
 import tempfile
 
 
-def per_function(specula, scene, frames, threads, workdir):
+def callgrind(specula, scene, frames, threads, workdir, extra=()):
+    """Runs `specula render SCENE --frames N` under callgrind, collecting inside
+    `Renderer::render` only (`extra`: more valgrind options), and returns the output file."""
     out = os.path.join(workdir, f"callgrind.{frames}.out")
-    png = os.path.join(workdir, "frame.png")
     subprocess.run(
         [
             "valgrind",
             "--tool=callgrind",
+            *extra,
             "--toggle-collect=specula::render::Renderer::render",
             f"--callgrind-out-file={out}",
             specula,
             "render",
             scene,
             "-o",
-            png,
+            os.path.join(workdir, "frame.png"),
             "--frames",
             str(frames),
             "--threads",
@@ -46,6 +48,23 @@ def per_function(specula, scene, frames, threads, workdir):
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
+    return out
+
+
+def per_frame(count, frames, script):
+    """`count(frames, workdir)` (a Counter) at frame counts A < B, differenced: one frame's
+    share, without what only the first frame does."""
+    a, b = frames
+    if b <= a:
+        sys.exit(f"{script}: --frames A B needs B > A")
+    with tempfile.TemporaryDirectory() as tmp:
+        lo = count(a, tmp)
+        hi = count(b, tmp)
+    return {k: (hi[k] - lo.get(k, 0)) / (b - a) for k in hi}
+
+
+def per_function(specula, scene, frames, threads, workdir):
+    out = callgrind(specula, scene, frames, threads, workdir)
     text = subprocess.run(
         ["callgrind_annotate", "--auto=no", "--threshold=100", out],
         check=True,
@@ -71,13 +90,11 @@ def main():
     p.add_argument("--frames", type=int, nargs=2, default=[1, 3], metavar=("A", "B"))
     p.add_argument("--top", type=int, default=12)
     args = p.parse_args()
-    a, b = args.frames
-    if b <= a:
-        sys.exit("frame_instructions.py: --frames A B needs B > A")
-    with tempfile.TemporaryDirectory() as tmp:
-        lo = per_function(args.specula, args.scene, a, args.threads, tmp)
-        hi = per_function(args.specula, args.scene, b, args.threads, tmp)
-    frame = {k: (hi[k] - lo.get(k, 0)) / (b - a) for k in hi}
+    frame = per_frame(
+        lambda n, tmp: per_function(args.specula, args.scene, n, args.threads, tmp),
+        args.frames,
+        "frame_instructions.py",
+    )
     total = sum(frame.values())
     print(f"{args.scene}: {total / 1e6:.1f} M instructions per frame")
     for name, n in sorted(frame.items(), key=lambda kv: -kv[1])[: args.top]:
