@@ -22,8 +22,8 @@ static double now(void) {
 #define ONE(OP) OP(0) OP(1) OP(2) OP(3) OP(4) OP(5) OP(6) OP(7) OP(8) OP(9) OP(10) OP(11)
 // Six FMA chains (0-5) beside six chains of another operation (6-11).
 #define PAIR(OP) FMA(0) OP(6) FMA(1) OP(7) FMA(2) OP(8) FMA(3) OP(9) FMA(4) OP(10) FMA(5) OP(11)
-// Eleven FMA chains beside one chain of a slow operation: 5.5 cycles per iteration if the
-// slow operation leaves the FMA pipes free, more if it holds one of them.
+// Twelve FMA chains (0-10, 12) beside one chain of a slow operation (11): 6 cycles per
+// iteration if the slow operation leaves the FMA pipes free, more if it holds one of them.
 #define MIX(OP) FMA(0) FMA(1) FMA(2) FMA(3) FMA(4) FMA(5) OP(11) FMA(6) FMA(7) FMA(8) FMA(9) FMA(10) FMA(12)
 #define LOOP(BODY) __asm__ volatile("mov %0, %%rcx\n1:\n" BODY "dec %%rcx\njnz 1b\n" :: "r"(n) : CLOBBER)
 
@@ -76,9 +76,9 @@ int main(void) {
         RUN("fma + blendv", PAIR(BLEND), 12)
         RUN("fma + rcp", PAIR(RCP), 12)
         RUN("fma + rsqrt", PAIR(RSQRT), 12)
-        RUN("11 fma + sqrt", MIX(SQRT), 12)
-        RUN("11 fma + div", MIX(DIV), 12)
-        RUN("11 fma + rcp", MIX(RCP), 12)
+        RUN("12 fma + sqrt", MIX(SQRT), 13)
+        RUN("12 fma + div", MIX(DIV), 13)
+        RUN("12 fma + rcp", MIX(RCP), 13)
     }
     return 0;
 }
