@@ -98,9 +98,10 @@ fn shade(c: &mut Criterion) {
     group.finish();
 }
 
-/// The SIMD kernel on both cores: each thread shades its own copy of the one-thread
-/// benchmark's segments (the same L2-resident working set per core), `REPEAT` times per
-/// iteration so that waking the second worker is a small part of an iteration.
+/// The SIMD kernel on both cores: each thread shades the one-thread benchmark's segments
+/// (read-only and shared, so each core keeps its own cached copy: the same L2-resident
+/// working set per core) into its own output, `REPEAT` times per iteration so that waking
+/// the second worker is a small part of an iteration.
 fn shade_two_threads(c: &mut Criterion) {
     const REPEAT: usize = 4;
     let segs = segments(4096);
