@@ -569,6 +569,12 @@ impl OneSide {
     }
 }
 
+/// The side all 8 lanes see, if they see one.
+#[inline(always)]
+fn uniform_side(sides: &[u32; LANES]) -> Option<u32> {
+    sides.iter().all(|&x| x == sides[0]).then_some(sides[0])
+}
+
 /// Quantizes 8 colors in `[0, 1]` to packed pixels, through the sRGB curve when `srgb`.
 #[inline(always)]
 pub(crate) fn quantize8(c: Vec3x8, srgb: bool) -> [u32; LANES] {
@@ -688,12 +694,11 @@ impl ShadeContext {
         sides: &[u32; LANES],
         scratch: &'a mut Option<Material8>,
     ) -> &'a Material8 {
-        if sides.iter().all(|&s| s == sides[0]) {
-            &self.sides8[sides[0] as usize]
-        } else {
-            scratch.insert(Material8::gather(std::array::from_fn(|i| {
+        match uniform_side(sides) {
+            Some(s) => &self.sides8[s as usize],
+            None => scratch.insert(Material8::gather(std::array::from_fn(|i| {
                 &self.sides[sides[i] as usize]
-            })))
+            }))),
         }
     }
 
@@ -701,10 +706,7 @@ impl ShadeContext {
     /// mixed sides (the kernel forms them per lane).
     #[inline(always)]
     fn products(&self, sides: &[u32; LANES]) -> Option<&[LightProducts]> {
-        sides
-            .iter()
-            .all(|&x| x == sides[0])
-            .then(|| self.side_products(sides[0]))
+        uniform_side(sides).map(|s| self.side_products(s))
     }
 
     /// The light products of side `side`, one per light.
@@ -787,10 +789,9 @@ impl ShadeContext {
     /// general one.
     #[inline(always)]
     fn colors8(&self, p: Vec3x8, n: Vec3x8, sides: &[u32; LANES]) -> Vec3x8 {
-        let products = self.products(sides);
         if let Some(one) = &self.one_side {
-            if products.is_some() {
-                return one.shade(p, n, sides[0] as usize, self.side_products8(sides[0]));
+            if let Some(s) = uniform_side(sides) {
+                return one.shade(p, n, s as usize, self.side_products8(s));
             }
             // Two sides (a silhouette: an object and what lies behind it): the one-side
             // kernel once per side, each lane taking its own side's result.
@@ -803,8 +804,12 @@ impl ShadeContext {
             }
         }
         let mut scratch = None;
-        self.lighting8
-            .shade(p, n, self.material8(sides, &mut scratch), products)
+        self.lighting8.shade(
+            p,
+            n,
+            self.material8(sides, &mut scratch),
+            self.products(sides),
+        )
     }
 
     /// Whether [`Kernel::Simd`] shades segment pairs on 16 lanes on this CPU (AVX-512).
