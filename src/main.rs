@@ -293,7 +293,8 @@ fn run_render(args: &RenderArgs) -> Result<(), Failure> {
     let mut image = frame.image.to_framebuffer();
     if !scene.overlays.is_empty() {
         let prepared = pool.install(|| prepare(&scene, kernel, &mut StageTimes::default()));
-        draw_overlays(&scene, &prepared, kernel, &mut image).map_err(Failure::input)?;
+        draw_overlays(&scene, &prepared, kernel, &mut image)
+            .map_err(|e| Failure::input(format!("{}: {e}", scene.name)))?;
     }
     image.write_png(&args.output).map_err(Failure::output)?;
     if args.json {

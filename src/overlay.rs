@@ -35,6 +35,23 @@ pub enum OverlayError {
         /// Row.
         y: u32,
     },
+    /// The overlay's pixel lies outside the image: the scene checks its pixels against its own
+    /// size, so this happens when `--width` / `--height` render it at another size.
+    #[error(
+        "overlays[{index}].pixel: [{x}, {y}] is outside the {width}x{height} image being rendered; expected 0 <= x < {width} and 0 <= y < {height} (the scene places its overlays in its own image size: render at that size, or move the overlay)"
+    )]
+    OutsideImage {
+        /// Overlay index.
+        index: usize,
+        /// Column.
+        x: u32,
+        /// Row.
+        y: u32,
+        /// The rendered image's width.
+        width: usize,
+        /// The rendered image's height.
+        height: usize,
+    },
     /// The scene has no triangles near the overlay's point.
     #[error("overlays[{index}]: the scene has no surface near the point")]
     NoSurface {
@@ -192,6 +209,15 @@ fn build_one(
     let (width, height) = (prepared.grid.width, prepared.grid.height);
     let anchor = match overlay.at {
         OverlayAt::Pixel([x, y]) => {
+            if x as usize >= width || y as usize >= height {
+                return Err(OverlayError::OutsideImage {
+                    index,
+                    x,
+                    y,
+                    width,
+                    height,
+                });
+            }
             let probe = prepared.probe(x as usize, y as usize, kernel);
             let hit = probe
                 .and_then(|p| p.surface)

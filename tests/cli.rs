@@ -342,3 +342,41 @@ fn bad_options_exit_with_2() {
     }
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn overlays_outside_the_overridden_image_or_on_the_background_name_the_scene() {
+    let dir = temp_dir("cli-overlay-size");
+    let scene = write(
+        &dir,
+        "ov.toml",
+        &format!("{OK_SCENE}[[overlays]]\npixel = [16, 12]\n[[overlays]]\npixel = [0, 0]\n"),
+    );
+    let out = dir.join("o.png");
+    let (scene, out_path) = (scene.to_str().unwrap(), out.to_str().unwrap());
+    // At the scene's own 32x24 the first overlay (the sphere's center) is valid and the
+    // second (a corner) shows the background; at 16x12 the first is outside the image.
+    for (size, expect) in [
+        (None, vec!["ov.toml: ", "overlays[1]", "background"]),
+        (
+            Some(["--width", "16", "--height", "12"]),
+            vec![
+                "ov.toml: ",
+                "overlays[0].pixel",
+                "[16, 12]",
+                "outside the 16x12 image",
+            ],
+        ),
+    ] {
+        let mut args = vec!["render", scene, "-o", out_path];
+        args.extend(size.iter().flatten());
+        let o = specula(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+        for e in expect {
+            assert!(err.contains(e), "{args:?} should mention `{e}`: {err}");
+        }
+        assert!(!out.exists(), "{args:?}");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
