@@ -500,3 +500,89 @@ fn objects_without_triangles_between_others_are_harmless() {
     );
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// An OBJ grid of `n` x `n` cells over the square [-1, 1]^2 in z = 0, its inner vertices
+/// moved by up to `jitter` of a cell (at most 0.2, so every cell stays convex), each cell
+/// cut along a diagonal chosen by `seed`. Vertices are shared, as a mesh exporter writes them.
+fn jittered_grid(n: usize, jitter: f32, seed: u64) -> String {
+    let mut state = seed | 1;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 40) as f32 / (1u64 << 24) as f32
+    };
+    let cell = 2.0 / n as f32;
+    let mut obj = String::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            let inner = i > 0 && i < n && j > 0 && j < n;
+            let (dx, dy) = if inner {
+                ((next() * 2.0 - 1.0) * jitter, (next() * 2.0 - 1.0) * jitter)
+            } else {
+                (0.0, 0.0)
+            };
+            let x = -1.0 + (i as f32 + dx) * cell;
+            let y = -1.0 + (j as f32 + dy) * cell;
+            obj += &format!("v {x} {y} 0\n");
+        }
+    }
+    let at = |i: usize, j: usize| j * (n + 1) + i + 1;
+    for j in 0..n {
+        for i in 0..n {
+            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            if next() < 0.5 {
+                obj += &format!("f {a} {b} {c}\nf {a} {c} {d}\n");
+            } else {
+                obj += &format!("f {a} {b} {d}\nf {b} {c} {d}\n");
+            }
+        }
+    }
+    obj
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(40))]
+
+    /// Watertightness for meshes of every triangle size and shape: a jittered grid (cells
+    /// from about 8 pixels down to a fraction of one, slivers included), turned to any angle
+    /// and spanning tile boundaries, covers every pixel inside its outline exactly once.
+    #[test]
+    fn jittered_grids_cover_every_pixel_exactly_once(
+        n in 2usize..160,
+        jitter in 0.0f32..0.2,
+        seed in proptest::prelude::any::<u64>(),
+        rx in -55.0f32..55.0,
+        ry in -55.0f32..55.0,
+        rz in -180.0f32..180.0,
+        width in 130u32..300,
+        height in 130u32..260,
+        distance in 2.6f32..4.0,
+    ) {
+        let dir = temp_dir(&format!("grid-{seed:x}"));
+        write(&dir, "fine.obj", &jittered_grid(n, jitter, seed));
+        write(&dir, "coarse.obj", &jittered_grid(1, 0.0, 0));
+        let text = |mesh: &str| {
+            format!(
+                "[image]\nwidth = {width}\nheight = {height}\n[camera]\neye = [0.0, 0.0, {distance}]\n\
+                 [lighting]\ncull = \"none\"\n\
+                 [[objects]]\nmesh = \"{}\"\nrotate = [{rx}, {ry}, {rz}]\n",
+                dir.join(mesh).display()
+            )
+        };
+        let (coarse, w, h) = coverage(&text("coarse.obj"));
+        let (fine, _, _) = coverage(&text("fine.obj"));
+        std::fs::remove_dir_all(&dir).unwrap();
+        proptest::prop_assert!(fine.iter().all(|&c| c <= 1), "a pixel drawn twice");
+        let inside = interior(&coarse, w, h);
+        let cracks: Vec<usize> = (0..w * h).filter(|&i| inside[i] && fine[i] != 1).collect();
+        proptest::prop_assert!(
+            cracks.is_empty(),
+            "{} cracks inside the outline, first at ({}, {})",
+            cracks.len(),
+            cracks[0] % w,
+            cracks[0] / w
+        );
+        proptest::prop_assert!(inside.iter().filter(|&&b| b).count() > 2_000);
+    }
+}
