@@ -541,6 +541,52 @@ fn jittered_grid(n: usize, jitter: f32, seed: u64) -> String {
     obj
 }
 
+/// Coverage of the jittered grid and of the plain square with the same outline, rendered
+/// with `camera` and `rotate` at `width` x `height`: no pixel drawn twice, every pixel inside
+/// the outline drawn once, and the outline holds more than `min_inside` pixels. Returns how
+/// many of the fine grid's triangles the near or far plane cut. `tag` keeps the temporary
+/// files of tests running side by side apart.
+fn check_watertight(
+    tag: &str,
+    grid: (usize, f32, u64),
+    camera: &str,
+    rotate: [f32; 3],
+    (width, height): (u32, u32),
+    min_inside: usize,
+) -> Result<u64, proptest::test_runner::TestCaseError> {
+    let (n, jitter, seed) = grid;
+    let dir = temp_dir(&format!("grid-{tag}-{seed:x}"));
+    write(&dir, "fine.obj", &jittered_grid(n, jitter, seed));
+    write(&dir, "coarse.obj", &jittered_grid(1, 0.0, 0));
+    let [rx, ry, rz] = rotate;
+    let text = |mesh: &str| {
+        format!(
+            "[image]\nwidth = {width}\nheight = {height}\n[camera]\n{camera}\n\
+             [lighting]\ncull = \"none\"\n\
+             [[objects]]\nmesh = \"{}\"\nrotate = [{rx}, {ry}, {rz}]\n",
+            dir.join(mesh).display()
+        )
+    };
+    let (coarse, w, h) = coverage(&text("coarse.obj"));
+    let fine_scene = scene(&text("fine.obj"));
+    let frame = render_with(&fine_scene, Kernel::Simd, true);
+    let fine = frame.coverage.unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    proptest::prop_assert!(fine.iter().all(|&c| c <= 1), "a pixel drawn twice");
+    let inside = interior(&coarse, w, h);
+    let cracks: Vec<usize> = (0..w * h).filter(|&i| inside[i] && fine[i] != 1).collect();
+    proptest::prop_assert!(
+        cracks.is_empty(),
+        "{} cracks inside the outline, first at ({}, {})",
+        cracks.len(),
+        cracks[0] % w,
+        cracks[0] / w
+    );
+    let count = inside.iter().filter(|&&b| b).count();
+    proptest::prop_assert!(count > min_inside, "{count} pixels inside");
+    Ok(frame.stats.setup.clipped)
+}
+
 proptest::proptest! {
     #![proptest_config(proptest::prelude::ProptestConfig::with_cases(40))]
 
@@ -559,30 +605,35 @@ proptest::proptest! {
         height in 130u32..260,
         distance in 2.6f32..4.0,
     ) {
-        let dir = temp_dir(&format!("grid-{seed:x}"));
-        write(&dir, "fine.obj", &jittered_grid(n, jitter, seed));
-        write(&dir, "coarse.obj", &jittered_grid(1, 0.0, 0));
-        let text = |mesh: &str| {
-            format!(
-                "[image]\nwidth = {width}\nheight = {height}\n[camera]\neye = [0.0, 0.0, {distance}]\n\
-                 [lighting]\ncull = \"none\"\n\
-                 [[objects]]\nmesh = \"{}\"\nrotate = [{rx}, {ry}, {rz}]\n",
-                dir.join(mesh).display()
-            )
-        };
-        let (coarse, w, h) = coverage(&text("coarse.obj"));
-        let (fine, _, _) = coverage(&text("fine.obj"));
-        std::fs::remove_dir_all(&dir).unwrap();
-        proptest::prop_assert!(fine.iter().all(|&c| c <= 1), "a pixel drawn twice");
-        let inside = interior(&coarse, w, h);
-        let cracks: Vec<usize> = (0..w * h).filter(|&i| inside[i] && fine[i] != 1).collect();
-        proptest::prop_assert!(
-            cracks.is_empty(),
-            "{} cracks inside the outline, first at ({}, {})",
-            cracks.len(),
-            cracks[0] % w,
-            cracks[0] / w
-        );
-        proptest::prop_assert!(inside.iter().filter(|&&b| b).count() > 2_000);
+        check_watertight(
+            "open",
+            (n, jitter, seed),
+            &format!("eye = [0.0, 0.0, {distance}]"),
+            [rx, ry, rz],
+            (width, height),
+            2_000,
+        )?;
+    }
+
+    /// The same where the near plane cuts the grid: the triangles it crosses are clipped,
+    /// and the new vertices on an edge two triangles share must be the same for both.
+    #[test]
+    fn jittered_grids_cut_by_the_near_plane_stay_watertight(
+        n in 2usize..100,
+        jitter in 0.0f32..0.2,
+        seed in proptest::prelude::any::<u64>(),
+        rx in 45.0f32..75.0,
+        rz in -30.0f32..30.0,
+        distance in 1.1f32..1.6,
+    ) {
+        let clipped = check_watertight(
+            "near",
+            (n, jitter, seed),
+            &format!("eye = [0.0, 0.0, {distance}]\nnear = 1.0"),
+            [rx, 0.0, rz],
+            (200, 150),
+            2_000,
+        )?;
+        proptest::prop_assert!(clipped > 0, "the near plane cuts the grid");
     }
 }
