@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use clap::{Parser, Subcommand, ValueEnum};
-use specula::diagram::{DiagramSpec, render_png, render_svg};
+use specula::diagram::{DiagramError, DiagramSpec, render_png, render_svg};
 use specula::draw::VectorKind;
 use specula::explain::explain;
 use specula::framebuffer::Framebuffer;
@@ -359,6 +359,17 @@ fn run_diagram(args: &DiagramArgs) -> Result<(), Failure> {
         height: args.size.1,
         equations: args.equations,
     };
+    spec.validate().map_err(|e| {
+        // The library names the spec's field; a command-line user typed the flag.
+        let flag = match &e {
+            DiagramError::Angle { option, .. } if option.starts_with("light") => "--light-angle",
+            DiagramError::Angle { .. } => "--view-angle",
+            DiagramError::Eta { .. } => "--eta",
+            DiagramError::Size { .. } => "--size",
+            DiagramError::Draw(_) => return Failure::input(e),
+        };
+        Failure::input(format!("{flag}: {e}"))
+    })?;
     let pixmap = render_png(&spec).map_err(Failure::input)?;
     let svg = match &args.svg {
         Some(_) => Some(render_svg(&spec).map_err(Failure::input)?),

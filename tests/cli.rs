@@ -380,3 +380,53 @@ fn overlays_outside_the_overridden_image_or_on_the_background_name_the_scene() {
     }
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn diagram_writes_the_figure_and_bad_options_name_their_flag() {
+    let dir = temp_dir("cli-diagram");
+    let (png, svg) = (dir.join("fig.png"), dir.join("fig.svg"));
+    let (png_path, svg_path) = (png.to_str().unwrap(), svg.to_str().unwrap());
+    let o = specula(&[
+        "diagram",
+        "-o",
+        png_path,
+        "--svg",
+        svg_path,
+        "--light-angle=30",
+        "--view-angle=-20",
+        "--size=400,300",
+        "--vectors=n,l,v,r",
+        "--equations",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = image::open(&png).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), (400, 300));
+    let background = *img.get_pixel(0, 0);
+    let drawn = img.pixels().filter(|&&p| p != background).count();
+    assert!(drawn > 2_000, "the figure draws something: {drawn} pixels");
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        text.contains("<svg") && text.trim_end().ends_with("</svg>"),
+        "{text}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+    std::fs::create_dir_all(&dir).unwrap();
+    for (arg, flag) in [
+        ("--light-angle=95", "--light-angle: light_angle_deg = 95"),
+        ("--view-angle=-90", "--view-angle: view_angle_deg = -90"),
+        ("--eta=0,1.5", "--eta: eta_l = 0"),
+        ("--eta=1,inf", "--eta: eta_t = inf"),
+        ("--size=5,100", "--size: width = 5"),
+        ("--vectors=n,q", "--vectors: unknown vector `q`"),
+    ] {
+        let o = specula(&["diagram", "-o", png_path, arg]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{arg}: {err}");
+        assert!(
+            err.contains(flag) && !err.contains("panicked"),
+            "{arg}: {err}"
+        );
+        assert!(!png.exists(), "{arg}: no figure written");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
