@@ -23,7 +23,9 @@ use crate::vectors::{angle_between, refract};
 #[derive(Debug, thiserror::Error)]
 pub enum ExplainError {
     /// The pixel is outside the image.
-    #[error("pixel ({x}, {y}) is outside the {width}x{height} image")]
+    #[error(
+        "pixel ({x}, {y}) is outside the {width}x{height} image; expected 0 <= x < {width} and 0 <= y < {height}"
+    )]
     OutsideImage {
         /// Column.
         x: usize,

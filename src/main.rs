@@ -325,7 +325,8 @@ fn run_explain(args: &ExplainArgs) -> Result<(), Failure> {
         )));
     }
     let (x, y) = args.pixel;
-    let e = explain(&scene, x, y, kernel_of(args.kernel), args.eta).map_err(Failure::input)?;
+    let e = explain(&scene, x, y, kernel_of(args.kernel), args.eta)
+        .map_err(|e| Failure::input(format!("--pixel: {e}")))?;
     if args.json {
         println!("{}", e.to_json(&scene));
     } else {

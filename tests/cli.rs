@@ -430,3 +430,36 @@ fn diagram_writes_the_figure_and_bad_options_name_their_flag() {
     }
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn explain_outside_the_image_names_the_flag_and_the_range() {
+    let dir = temp_dir("cli-explain");
+    let scene = write(&dir, "s.toml", OK_SCENE);
+    for (pixel, size, expect) in [
+        (
+            "32,0",
+            None,
+            "outside the 32x24 image; expected 0 <= x < 32 and 0 <= y < 24",
+        ),
+        (
+            "20,12",
+            Some(["--width", "16", "--height", "12"]),
+            "outside the 16x12 image",
+        ),
+    ] {
+        let mut args = vec!["explain", scene.to_str().unwrap(), "--pixel", pixel];
+        args.extend(size.iter().flatten());
+        let o = specula(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("--pixel: ") && err.contains(expect),
+            "{args:?}: {err}"
+        );
+        assert!(o.stdout.is_empty());
+    }
+    // Inside, it explains (the sphere's center pixel).
+    let o = specula(&["explain", scene.to_str().unwrap(), "--pixel", "16,12"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::remove_dir_all(dir).unwrap();
+}
