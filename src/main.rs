@@ -99,16 +99,33 @@ struct DiagramArgs {
 }
 
 /// Parses `A,B`.
-fn parse_pair<T: std::str::FromStr>(s: &str) -> Result<(T, T), String> {
+/// A value of an `A,B` option, with what its messages say is expected.
+trait PairValue: std::str::FromStr {
+    const EXPECTED: &'static str;
+}
+
+impl PairValue for usize {
+    const EXPECTED: &'static str = "two non-negative integers separated by a comma";
+}
+
+impl PairValue for u32 {
+    const EXPECTED: &'static str = "two non-negative integers separated by a comma";
+}
+
+impl PairValue for f32 {
+    const EXPECTED: &'static str = "two numbers separated by a comma";
+}
+
+fn parse_pair<T: PairValue>(s: &str) -> Result<(T, T), String> {
+    let expected = T::EXPECTED;
     let mut it = s.split(',').map(str::trim);
     match (it.next(), it.next(), it.next()) {
         (Some(a), Some(b), None) => match (a.parse(), b.parse()) {
             (Ok(a), Ok(b)) => Ok((a, b)),
-            _ => Err(format!("`{s}`: expected two numbers separated by a comma")),
+            (Err(_), _) => Err(format!("`{s}`: `{a}` is not valid; expected {expected}")),
+            (_, Err(_)) => Err(format!("`{s}`: `{b}` is not valid; expected {expected}")),
         },
-        _ => Err(format!(
-            "`{s}`: expected two values separated by a comma, like 1,2"
-        )),
+        _ => Err(format!("`{s}`: expected {expected}, like 1,2")),
     }
 }
 

@@ -458,6 +458,26 @@ fn explain_outside_the_image_names_the_flag_and_the_range() {
         );
         assert!(o.stdout.is_empty());
     }
+    // Not a pixel at all: the part that does not parse, and what was expected.
+    for (pixel, expect) in [
+        (
+            "-1,0",
+            "`-1` is not valid; expected two non-negative integers",
+        ),
+        (
+            "3",
+            "expected two non-negative integers separated by a comma, like 1,2",
+        ),
+    ] {
+        let o = specula(&[
+            "explain",
+            scene.to_str().unwrap(),
+            &format!("--pixel={pixel}"),
+        ]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{pixel}: {err}");
+        assert!(err.contains(expect), "{pixel}: {err}");
+    }
     // Inside, it explains (the sphere's center pixel).
     let o = specula(&["explain", scene.to_str().unwrap(), "--pixel", "16,12"]);
     assert!(o.status.success(), "{}", stderr(&o));
