@@ -236,11 +236,32 @@ fn thread_pool(threads: Option<u16>) -> Result<rayon::ThreadPool, Failure> {
         .map_err(|e| Failure::output(format!("cannot start worker threads: {e}")))
 }
 
-fn check_output_path(path: &Path) -> Result<(), Failure> {
+/// Checks an output path before any work is done, so that a long render does not end in an
+/// error, and a command with two outputs does not write one of them: not a directory, in a
+/// directory that exists, and named `.ext` if it has an extension (specula writes only that
+/// format, whatever the name says).
+fn check_output_path(path: &Path, ext: &str) -> Result<(), Failure> {
+    let shown = path.display();
     if path.is_dir() {
         return Err(Failure::input(format!(
-            "output {} is a directory; expected a PNG file path",
-            path.display()
+            "output {shown} is a directory; expected a .{ext} file path"
+        )));
+    }
+    if let Some(e) = path.extension()
+        && !e.eq_ignore_ascii_case(ext)
+    {
+        return Err(Failure::input(format!(
+            "output {shown}: expected a .{ext} file path (specula writes {}, not {})",
+            ext.to_uppercase(),
+            e.to_string_lossy()
+        )));
+    }
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty())
+        && !dir.is_dir()
+    {
+        return Err(Failure::output(format!(
+            "cannot write {shown}: the directory {} does not exist",
+            dir.display()
         )));
     }
     Ok(())
@@ -263,7 +284,7 @@ fn median(v: &mut [f64]) -> f64 {
 }
 
 fn run_render(args: &RenderArgs) -> Result<(), Failure> {
-    check_output_path(&args.output)?;
+    check_output_path(&args.output, "png")?;
     let scene = load_scene(args.scene.as_deref(), args.width, args.height)?;
     let pool = thread_pool(args.threads)?;
     let kernel = kernel_of(args.kernel);
@@ -353,7 +374,10 @@ fn run_explain(args: &ExplainArgs) -> Result<(), Failure> {
 }
 
 fn run_diagram(args: &DiagramArgs) -> Result<(), Failure> {
-    check_output_path(&args.output)?;
+    check_output_path(&args.output, "png")?;
+    if let Some(svg) = &args.svg {
+        check_output_path(svg, "svg")?;
+    }
     let vectors = args
         .vectors
         .split(',')

@@ -483,3 +483,51 @@ fn explain_outside_the_image_names_the_flag_and_the_range() {
     assert!(o.status.success(), "{}", stderr(&o));
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn output_paths_are_checked_before_any_work() {
+    let dir = temp_dir("cli-output");
+    let scene = write(&dir, "s.toml", OK_SCENE);
+    let scene = scene.to_str().unwrap();
+    let missing = dir.join("no-such-dir");
+    let in_missing = missing.join("o.png");
+    let jpg = dir.join("o.jpg");
+    let (in_missing, jpg) = (in_missing.to_str().unwrap(), jpg.to_str().unwrap());
+    for (args, code, expect) in [
+        (vec!["render", scene, "-o", in_missing], 1, "does not exist"),
+        (
+            vec!["render", scene, "-o", jpg],
+            2,
+            "expected a .png file path",
+        ),
+        (vec!["diagram", "-o", jpg], 2, "expected a .png file path"),
+    ] {
+        let o = specula(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(code), "{args:?}: {err}");
+        assert!(err.contains(expect), "{args:?}: {err}");
+        assert!(o.stdout.is_empty(), "{args:?}: nothing rendered");
+    }
+    assert!(!dir.join("o.jpg").exists() && !missing.exists());
+    // A diagram whose SVG cannot be written writes no PNG either.
+    let png = dir.join("fig.png");
+    let svg = missing.join("fig.svg");
+    let o = specula(&[
+        "diagram",
+        "-o",
+        png.to_str().unwrap(),
+        "--svg",
+        svg.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(!png.exists(), "no half-written output");
+    // An upper-case extension and no extension are fine: the file is a PNG.
+    for name in ["O.PNG", "plain"] {
+        let out = dir.join(name);
+        let o = specula(&["render", scene, "-o", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        let img = image::load_from_memory(&std::fs::read(&out).unwrap()).unwrap();
+        assert_eq!(img.to_rgb8().dimensions(), (32, 24));
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
