@@ -404,7 +404,10 @@ fn run_diagram(args: &DiagramArgs) -> Result<(), Failure> {
     spec.validate().map_err(|e| {
         // The library names the spec's field; a command-line user typed the flag.
         let flag = match &e {
-            DiagramError::Angle { option, .. } if option.starts_with("light") => "--light-angle",
+            DiagramError::Angle {
+                option: "light_angle_deg",
+                ..
+            } => "--light-angle",
             DiagramError::Angle { .. } => "--view-angle",
             DiagramError::Eta { .. } => "--eta",
             DiagramError::Size { .. } => "--size",
