@@ -130,6 +130,20 @@ fn assert_bad(dir: &Path, scene: &Path, expect: &[&str]) {
     assert!(o.stdout.is_empty());
 }
 
+/// Runs `specula args` and checks that it fails with exit code `code`, without a panic and
+/// without printing to standard output, and that its message contains every fragment of
+/// `expect`.
+fn assert_fails(args: &[&str], code: i32, expect: &[&str]) {
+    let o = specula(args);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(code), "{args:?}: {err}");
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    for e in expect {
+        assert!(err.contains(e), "{args:?} should mention `{e}`: {err}");
+    }
+    assert!(o.stdout.is_empty(), "{args:?}: nothing printed");
+}
+
 fn bad_scene(dir: &Path, name: &str, text: &str, expect: &[&str]) {
     let p = write(dir, name, text);
     let mut all = vec![name];
@@ -369,13 +383,7 @@ fn overlays_outside_the_overridden_image_or_on_the_background_name_the_scene() {
     ] {
         let mut args = vec!["render", scene, "-o", out_path];
         args.extend(size.iter().flatten());
-        let o = specula(&args);
-        let err = stderr(&o);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(!err.contains("panicked"), "{err}");
-        for e in expect {
-            assert!(err.contains(e), "{args:?} should mention `{e}`: {err}");
-        }
+        assert_fails(&args, 2, &expect);
         assert!(!out.exists(), "{args:?}");
     }
     std::fs::remove_dir_all(dir).unwrap();
@@ -409,8 +417,7 @@ fn diagram_writes_the_figure_and_bad_options_name_their_flag() {
         text.contains("<svg") && text.trim_end().ends_with("</svg>"),
         "{text}"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
-    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::remove_file(&png).unwrap();
     for (arg, flag) in [
         ("--light-angle=95", "--light-angle: light_angle_deg = 95"),
         ("--view-angle=-90", "--view-angle: view_angle_deg = -90"),
@@ -419,13 +426,7 @@ fn diagram_writes_the_figure_and_bad_options_name_their_flag() {
         ("--size=5,100", "--size: width = 5"),
         ("--vectors=n,q", "--vectors: unknown vector `q`"),
     ] {
-        let o = specula(&["diagram", "-o", png_path, arg]);
-        let err = stderr(&o);
-        assert_eq!(o.status.code(), Some(2), "{arg}: {err}");
-        assert!(
-            err.contains(flag) && !err.contains("panicked"),
-            "{arg}: {err}"
-        );
+        assert_fails(&["diagram", "-o", png_path, arg], 2, &[flag]);
         assert!(!png.exists(), "{arg}: no figure written");
     }
     std::fs::remove_dir_all(dir).unwrap();
@@ -449,14 +450,7 @@ fn explain_outside_the_image_names_the_flag_and_the_range() {
     ] {
         let mut args = vec!["explain", scene.to_str().unwrap(), "--pixel", pixel];
         args.extend(size.iter().flatten());
-        let o = specula(&args);
-        let err = stderr(&o);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(
-            err.contains("--pixel: ") && err.contains(expect),
-            "{args:?}: {err}"
-        );
-        assert!(o.stdout.is_empty());
+        assert_fails(&args, 2, &["--pixel: ", expect]);
     }
     // Not a pixel at all: the part that does not parse, and what was expected.
     for (pixel, expect) in [
@@ -469,14 +463,8 @@ fn explain_outside_the_image_names_the_flag_and_the_range() {
             "expected two non-negative integers separated by a comma, like 1,2",
         ),
     ] {
-        let o = specula(&[
-            "explain",
-            scene.to_str().unwrap(),
-            &format!("--pixel={pixel}"),
-        ]);
-        let err = stderr(&o);
-        assert_eq!(o.status.code(), Some(2), "{pixel}: {err}");
-        assert!(err.contains(expect), "{pixel}: {err}");
+        let arg = format!("--pixel={pixel}");
+        assert_fails(&["explain", scene.to_str().unwrap(), &arg], 2, &[expect]);
     }
     // Inside, it explains (the sphere's center pixel).
     let o = specula(&["explain", scene.to_str().unwrap(), "--pixel", "16,12"]);
@@ -502,11 +490,7 @@ fn output_paths_are_checked_before_any_work() {
         ),
         (vec!["diagram", "-o", jpg], 2, "expected a .png file path"),
     ] {
-        let o = specula(&args);
-        let err = stderr(&o);
-        assert_eq!(o.status.code(), Some(code), "{args:?}: {err}");
-        assert!(err.contains(expect), "{args:?}: {err}");
-        assert!(o.stdout.is_empty(), "{args:?}: nothing rendered");
+        assert_fails(&args, code, &[expect]);
     }
     assert!(!dir.join("o.jpg").exists() && !missing.exists());
     // A diagram whose SVG cannot be written writes no PNG either.
