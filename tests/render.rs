@@ -543,7 +543,7 @@ fn jittered_grid(n: usize, jitter: f32, seed: u64) -> String {
 
 /// Coverage of the jittered grid and of the plain square with the same outline, rendered
 /// with `camera` and `rotate` at `width` x `height`: no pixel drawn twice, every pixel inside
-/// the outline drawn once, and the outline holds more than `min_inside` pixels. Returns how
+/// the outline drawn once, and the outline holds more than 2,000 pixels. Returns how
 /// many of the fine grid's triangles the near or far plane cut. `tag` keeps the temporary
 /// files of tests running side by side apart.
 fn check_watertight(
@@ -552,7 +552,6 @@ fn check_watertight(
     camera: &str,
     rotate: [f32; 3],
     (width, height): (u32, u32),
-    min_inside: usize,
 ) -> Result<u64, proptest::test_runner::TestCaseError> {
     let (n, jitter, seed) = grid;
     let dir = temp_dir(&format!("grid-{tag}-{seed:x}"));
@@ -583,7 +582,7 @@ fn check_watertight(
         cracks[0] / w
     );
     let count = inside.iter().filter(|&&b| b).count();
-    proptest::prop_assert!(count > min_inside, "{count} pixels inside");
+    proptest::prop_assert!(count > 2_000, "{count} pixels inside");
     Ok(frame.stats.setup.clipped)
 }
 
@@ -611,7 +610,6 @@ proptest::proptest! {
             &format!("eye = [0.0, 0.0, {distance}]"),
             [rx, ry, rz],
             (width, height),
-            2_000,
         )?;
     }
 
@@ -632,7 +630,6 @@ proptest::proptest! {
             &format!("eye = [0.0, 0.0, {distance}]\nnear = 1.0"),
             [rx, 0.0, rz],
             (200, 150),
-            2_000,
         )?;
         proptest::prop_assert!(clipped > 0, "the near plane cuts the grid");
     }
