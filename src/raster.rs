@@ -516,7 +516,6 @@ impl<'a> Target<'a> {
     /// with this one formula.
     #[inline(always)]
     fn block_mask<const COUNT: bool>(&mut self, y: i32, bx: usize, mask: Mask8) {
-        let iota = F32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
         let row = (y as usize - self.tile.y0) * TILE_SIZE + bx;
         if COUNT && let Some(c) = &mut self.coverage {
             let bits = mask.bits();
@@ -528,7 +527,7 @@ impl<'a> Target<'a> {
         }
         let z_row = self.z0 + self.zy * (y as f32 + 0.5 - self.oy);
         let x = (self.tile.x0 + bx) as f32;
-        let xs = ((F32x8::splat(x) + iota) + F32x8::splat(0.5)) - F32x8::splat(self.ox);
+        let xs = ((F32x8::splat(x) + lane_offsets()) + F32x8::splat(0.5)) - F32x8::splat(self.ox);
         let z = F32x8::splat(z_row) + F32x8::splat(self.zx) * xs;
         depth_test8(self.depth, self.ids, row, z, self.id, mask);
     }
@@ -768,6 +767,7 @@ impl PlaneCache {
                     origin: glam::Vec2::ZERO,
                     inv_w: [0.0; 3],
                     attr: [[0.0; 3]; 6],
+                    side: 0,
                 };
                 CACHE_ENTRIES
             ],
@@ -779,21 +779,17 @@ impl PlaneCache {
         self.ids = [NO_TRIANGLE; CACHE_ENTRIES];
     }
 
-    /// The planes of triangle `id`, set up on a miss.
+    /// The planes of triangle `id`, set up on a miss; `None` when `id` names no triangle
+    /// (nothing is cached then). A hit reads nothing but the cache.
     #[inline(always)]
-    fn get(
-        &mut self,
-        src: &SurfaceSource,
-        id: u32,
-        chunk: &SetupChunk,
-        tri: &RasterTri,
-    ) -> &ShadeTri {
+    fn get(&mut self, src: &SurfaceSource, id: u32) -> Option<&ShadeTri> {
         let slot = id as usize & (CACHE_ENTRIES - 1);
         if self.ids[slot] != id {
-            self.ids[slot] = id;
+            let (chunk, tri) = triangle(src.chunks, id)?;
             self.planes[slot] = src.shade_tri(chunk, tri);
+            self.ids[slot] = id;
         }
-        &self.planes[slot]
+        Some(&self.planes[slot])
     }
 }
 
@@ -820,6 +816,57 @@ impl Segment {
     };
 }
 
+/// One SIMD evaluation of triangle `id` at the segment whose first pixel center is
+/// `(px, py)`: its attributes, `1/w` and side id, for all 8 lanes (a segment holds one, two
+/// or three triangles, usually one).
+#[inline(always)]
+fn resolve_triangle(
+    src: &SurfaceSource,
+    cache: &mut PlaneCache,
+    id: u32,
+    px: f32,
+    py: f32,
+) -> Option<(Vec3x8, Vec3x8, F32x8, u32)> {
+    if src.faces.is_some() {
+        let (_, tri) = triangle(src.chunks, id)?;
+        return Some((
+            Vec3x8::splat(src.face_color(tri)?),
+            Vec3x8::ZERO,
+            F32x8::ZERO,
+            tri.side,
+        ));
+    }
+    let t = cache.get(src, id)?;
+    let dx = F32x8::splat(px - t.origin.x) + lane_offsets();
+    let dy = F32x8::splat(py - t.origin.y);
+    let plane = |p: &[f32; 3]| {
+        dx.mul_add(
+            F32x8::splat(p[1]),
+            dy.mul_add(F32x8::splat(p[2]), F32x8::splat(p[0])),
+        )
+    };
+    let iw = plane(&t.inv_w);
+    let planes3 = |c: usize| Vec3x8 {
+        x: plane(&t.attr[c]),
+        y: plane(&t.attr[c + 1]),
+        z: plane(&t.attr[c + 2]),
+    };
+    Some(if src.rays.is_some() {
+        // The normal is normalized by the kernel, so its scale `w` is left out; the position
+        // follows from `w`, once per segment (`resolve_segment`).
+        (Vec3x8::ZERO, planes3(3), iw, t.side)
+    } else {
+        let w = F32x8::ONE / iw;
+        (planes3(0) * w, planes3(3) * w, iw, t.side)
+    })
+}
+
+/// Lane offsets `0..8` of the 8 pixels of a segment or block row.
+#[inline(always)]
+fn lane_offsets() -> F32x8 {
+    F32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0])
+}
+
 /// Resolves the 8 pixels of tile row `y` starting at tile column `x` (a multiple of 8):
 /// `None` when none is covered. Uncovered lanes repeat a covered lane's data.
 ///
@@ -843,71 +890,30 @@ pub fn resolve_segment(
     }
     let px = (tile.x0 + x) as f32 + 0.5;
     let py = (tile.y0 + y) as f32 + 0.5;
-    let iota = F32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
-    // One SIMD evaluation per distinct triangle in the segment (usually one, two or three),
-    // its lanes selected; uncovered lanes take the first triangle's values.
+    // The first triangle fills every lane (covered or not), the others only theirs.
+    let id = ids[mask.trailing_zeros() as usize];
+    let (a, b, mut inv_w, side) = resolve_triangle(src, cache, id, px, py)?;
     let mut seg = Segment {
         mask,
-        a: Vec3x8::ZERO,
-        b: Vec3x8::ZERO,
-        sides: [0; LANES],
+        a,
+        b,
+        sides: [side; LANES],
     };
-    let mut inv_w = F32x8::ZERO;
-    let mut remaining = mask;
-    let mut first = true;
+    let mut remaining = mask & lanes_not_equal(ids, id);
     while remaining != 0 {
         let id = ids[remaining.trailing_zeros() as usize];
         let lanes = !lanes_not_equal(ids, id);
-        let (chunk, tri) = triangle(src.chunks, id)?;
-        let (a, b, iw) = if src.faces.is_some() {
-            (
-                Vec3x8::splat(src.face_color(tri)?),
-                Vec3x8::ZERO,
-                F32x8::ZERO,
-            )
-        } else {
-            let t = cache.get(src, id, chunk, tri);
-            let dx = F32x8::splat(px - t.origin.x) + iota;
-            let dy = F32x8::splat(py - t.origin.y);
-            let plane = |p: &[f32; 3]| {
-                dx.mul_add(
-                    F32x8::splat(p[1]),
-                    dy.mul_add(F32x8::splat(p[2]), F32x8::splat(p[0])),
-                )
-            };
-            let iw = plane(&t.inv_w);
-            let planes3 = |c: usize| Vec3x8 {
-                x: plane(&t.attr[c]),
-                y: plane(&t.attr[c + 1]),
-                z: plane(&t.attr[c + 2]),
-            };
-            if src.rays.is_some() {
-                // The normal is normalized by the kernel, so its scale `w` is left out; the
-                // position follows from `w` below, once per segment.
-                (Vec3x8::ZERO, planes3(3), iw)
-            } else {
-                let w = F32x8::ONE / iw;
-                (planes3(0) * w, planes3(3) * w, iw)
-            }
-        };
-        // The first triangle fills every lane (covered or not), the others only theirs.
-        if first {
-            seg.a = a;
-            seg.b = b;
-            inv_w = iw;
-            seg.sides = [tri.side; LANES];
-        } else {
-            let m = Mask8::from_bits(lanes);
-            seg.a = m.select3(a, seg.a);
-            seg.b = m.select3(b, seg.b);
-            inv_w = m.select(iw, inv_w);
-            seg.sides = m.select_u32(tri.side, seg.sides);
-        }
-        first = false;
+        let (a, b, iw, side) = resolve_triangle(src, cache, id, px, py)?;
+        let m = Mask8::from_bits(lanes);
+        seg.a = m.select3(a, seg.a);
+        seg.b = m.select3(b, seg.b);
+        inv_w = m.select(iw, inv_w);
+        seg.sides = m.select_u32(side, seg.sides);
         remaining &= !lanes;
     }
     if let (Some(rays), None) = (&src.rays, src.faces) {
-        let dir = Vec3x8::splat(rays.dx).mul_add(iota, Vec3x8::splat(rays.direction(px, py)));
+        let dir =
+            Vec3x8::splat(rays.dx).mul_add(lane_offsets(), Vec3x8::splat(rays.direction(px, py)));
         seg.a = dir.mul_add(F32x8::ONE / inv_w, Vec3x8::splat(rays.eye));
     }
     Some(seg)

@@ -759,6 +759,9 @@ pub struct ShadeTri {
     pub inv_w: [f32; 3],
     /// Planes of the six attribute components divided by `w` (`a.xyz`, `b.xyz`).
     pub attr: [[f32; 3]; 6],
+    /// The triangle's side id ([`RasterTri::side`]), kept here so that the resolve of a
+    /// cached triangle needs nothing else.
+    pub side: u32,
 }
 
 impl ShadeTri {
@@ -782,6 +785,7 @@ impl ShadeTri {
             origin: s[0],
             inv_w: plane(iw, g),
             attr,
+            side: tri.side,
         }
     }
 
