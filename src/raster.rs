@@ -735,7 +735,7 @@ impl SurfaceSource<'_> {
     }
 }
 
-/// Entries of a [`PlaneCache`] (a power of two): 1024 planes (94 KiB, in L2) hold the
+/// Entries of a [`PlaneCache`] (a power of two): 1024 planes (96 KiB, in L2) hold the
 /// triangles of several tile rows, so that a small triangle spanning two or three rows is set
 /// up once; against 64 entries this cut the 1M-triangle frame's resolve + shade by 17%
 /// (BENCHMARKS.md).

@@ -634,3 +634,97 @@ proptest::proptest! {
         proptest::prop_assert!(clipped > 0, "the near plane cuts the grid");
     }
 }
+
+/// The resolve (`resolve_segment`: 8 pixels at once, one SIMD evaluation per distinct
+/// triangle, its lanes selected) gives every covered pixel the side of the triangle that won
+/// it and the attributes that triangle's planes give at the pixel center one pixel at a time,
+/// on segments of several small triangles of three objects, front and back sides, across tile
+/// edges and in partial tiles; the plane cache is kept across tiles as a frame keeps it.
+#[test]
+fn resolved_segments_hold_each_pixels_own_triangle() {
+    use specula::bin::TILE_SIZE;
+    use specula::raster::{PlaneCache, TileBuffers, resolve_segment, triangle};
+    use specula::render::{StageTimes, prepare};
+    use specula::setup::NO_TRIANGLE;
+    use specula::simd::LANES;
+    let s = scene(
+        r#"
+[image]
+width = 200
+height = 150
+[camera]
+eye = [0.0, 0.0, 4.0]
+[lighting]
+cull = "none"
+two_sided = true
+[[objects]]
+mesh = { sphere = { radius = 1.0, slices = 120, stacks = 60 } }
+translate = [-0.5, 0.0, 0.0]
+[[objects]]
+mesh = { sphere = { radius = 0.6, slices = 40, stacks = 20 } }
+translate = [0.7, 0.3, 0.8]
+[[objects]]
+mesh = { plane = { size = 3.0 } }
+rotate = [-90.0, 0.0, 0.0]
+translate = [0.0, 0.0, -1.5]
+[[objects]]
+mesh = { plane = { size = 3.0 } }
+rotate = [90.0, 0.0, 0.0]
+translate = [0.5, -1.2, -1.0]
+"#,
+    );
+    let prepared = prepare(&s, Kernel::Simd, &mut StageTimes::default());
+    let src = prepared.source();
+    let mut cache = PlaneCache::new();
+    let mut buffers = TileBuffers::new(false);
+    let (mut pixels, mut mixed, mut partial) = (0u32, 0u32, 0u32);
+    let mut sides = std::collections::BTreeSet::new();
+    for t in 0..prepared.grid.len() {
+        let rect = prepared.tile_rect(t);
+        prepared.raster(t, &mut buffers);
+        for y in 0..rect.h {
+            for x in (0..rect.w).step_by(LANES) {
+                let ids = &buffers.id[y * TILE_SIZE + x..][..LANES];
+                let covered = (0..LANES)
+                    .filter(|&i| ids[i] != NO_TRIANGLE)
+                    .fold(0u8, |m, i| m | 1 << i);
+                let Some(seg) = resolve_segment(&rect, &buffers, &src, &mut cache, x, y) else {
+                    assert_eq!(covered, 0, "tile {t} ({x}, {y}): covered pixels unresolved");
+                    continue;
+                };
+                assert_eq!(seg.mask, covered, "tile {t} ({x}, {y})");
+                let distinct: std::collections::BTreeSet<u32> = ids
+                    .iter()
+                    .copied()
+                    .filter(|&id| id != NO_TRIANGLE)
+                    .collect();
+                mixed += u32::from(distinct.len() > 1);
+                partial += u32::from(covered != 0xff);
+                for (i, &id) in ids.iter().enumerate().filter(|(_, id)| **id != NO_TRIANGLE) {
+                    let (chunk, tri) = triangle(&prepared.chunks, id).expect("a drawn id");
+                    let planes = src.shade_tri(chunk, tri);
+                    let (px, py) = ((rect.x0 + x + i) as f32 + 0.5, (rect.y0 + y) as f32 + 0.5);
+                    let (_, n) = planes.attributes_at(px, py);
+                    let p = prepared.rays.at(px, py, planes.w_at(px, py));
+                    let at = format!("tile {t} pixel ({px}, {py}), triangle {id:#x}");
+                    assert_eq!(seg.sides[i], tri.side, "{at}");
+                    assert!(
+                        (seg.a.lane(i) - p).length() <= 1e-5 * p.length().max(1.0),
+                        "{at}: position {} against {p}",
+                        seg.a.lane(i)
+                    );
+                    // The normal is interpolated unnormalized (divided by `w` only for the
+                    // pixel-at-a-time planes); its direction is what shading uses.
+                    let (a, b) = (seg.b.lane(i).normalize(), n.normalize());
+                    assert!((a - b).length() <= 1e-5, "{at}: normal {a} against {b}");
+                    sides.insert(tri.side);
+                    pixels += 1;
+                }
+            }
+        }
+    }
+    assert!(pixels > 12_000, "{pixels} pixels covered");
+    assert!(mixed > 800, "{mixed} segments of several triangles");
+    assert!(partial > 100, "{partial} partly covered segments");
+    assert!(sides.len() >= 4, "sides seen: {sides:?}");
+}
