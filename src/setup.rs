@@ -257,32 +257,30 @@ pub fn setup_chunk_into(
     let mut rects = std::mem::take(&mut out.rects);
     rects.clear();
     let vx = src.vertices;
+    // The outcodes and screen positions cut to one length, so that a vertex whose outcode was
+    // read needs no second bounds check (they have one length anyway: a vertex each).
+    let len = vx.outcode.len().min(vx.screen.len());
+    let (outcode, screen) = (&vx.outcode[..len], &vx.screen[..len]);
     let mut start = range.start;
     while start < range.end {
         let n = (range.end - start).min(BATCH);
-        let mut tris = [InputTriangle {
-            verts: [0; 3],
-            face: 0,
-            object: 0,
-        }; BATCH];
         let mut batch = Batch::default();
         // Lanes inside the guard band (screen positions valid), and entirely outside; the
         // outcodes' union of each, for the clipper.
         let (mut inside, mut outside) = (0u8, 0u8);
         let mut unions = [0u8; BATCH];
-        for (k, slot) in tris.iter_mut().enumerate().take(n) {
+        for (k, union) in unions.iter_mut().enumerate().take(n) {
             let tri = fetch(start + k);
-            *slot = tri;
             batch.set_input(k, &tri);
             let [i0, i1, i2] = map3(tri.verts, |i| i as usize);
-            let codes = [vx.outcode[i0], vx.outcode[i1], vx.outcode[i2]];
-            unions[k] = codes[0] | codes[1] | codes[2];
+            let codes = [outcode[i0], outcode[i1], outcode[i2]];
+            *union = codes[0] | codes[1] | codes[2];
             if codes[0] & codes[1] & codes[2] != 0 {
                 outside |= 1 << k;
-            } else if unions[k] == 0 {
+            } else if *union == 0 {
                 inside |= 1 << k;
                 for (v, i) in [i0, i1, i2].into_iter().enumerate() {
-                    let q = vx.screen[i];
+                    let q = screen[i];
                     batch.x[v][k] = q.x.raw();
                     batch.y[v][k] = q.y.raw();
                     batch.z[v][k] = q.z;
@@ -290,7 +288,7 @@ pub fn setup_chunk_into(
             }
         }
         let set = setup8(ctx, &batch);
-        for (k, tri) in tris.iter().enumerate().take(n) {
+        for (k, &union) in unions.iter().enumerate().take(n) {
             stats.input += 1;
             let bit = 1u8 << k;
             if outside & bit != 0 {
@@ -298,8 +296,9 @@ pub fn setup_chunk_into(
             } else if inside & bit != 0 && set.small & bit != 0 {
                 set.emit(k, &mut stats, &mut out.raster, &mut rects, &ctx.grid);
             } else if inside & bit != 0 {
+                let tri = &batch.input(k);
                 let [i0, i1, i2] = map3(tri.verts, |i| i as usize);
-                let s = [vx.screen[i0], vx.screen[i1], vx.screen[i2]];
+                let s = [screen[i0], screen[i1], screen[i2]];
                 setup_one(
                     ctx,
                     &s,
@@ -310,7 +309,8 @@ pub fn setup_chunk_into(
                     &mut rects,
                 );
             } else {
-                clip_and_setup(ctx, src, tri, unions[k], &mut stats, out, &mut rects);
+                let tri = &batch.input(k);
+                clip_and_setup(ctx, src, tri, union, &mut stats, out, &mut rects);
             }
         }
         start += n;
@@ -352,6 +352,16 @@ impl Batch {
         }
         self.face[k] = tri.face;
         self.object[k] = tri.object;
+    }
+
+    /// Lane `k`'s input triangle, as [`Batch::set_input`] stored it.
+    #[inline(always)]
+    fn input(&self, k: usize) -> InputTriangle {
+        InputTriangle {
+            verts: [0, 1, 2].map(|v| self.verts[v][k]),
+            face: self.face[k],
+            object: self.object[k],
+        }
     }
 }
 
