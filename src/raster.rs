@@ -513,9 +513,33 @@ impl<'a> Target<'a> {
     }
 
     /// [`Target::block`] with the lanes as a vector mask. Every path computes a pixel's depth
-    /// with this one formula.
+    /// with this one formula, `depth_row(y) + depth_x(bx)`; the small-triangle paths hoist
+    /// `depth_x` of their blocks out of the row loop (the same operations, so the same bits).
     #[inline(always)]
     fn block_mask<const COUNT: bool>(&mut self, y: i32, bx: usize, mask: Mask8) {
+        let z = self.depth_row(y) + self.depth_x(bx);
+        self.block_z::<COUNT>(y, bx, z, mask);
+    }
+
+    /// The depth plane's part that depends on the row: `z0 + zy (y + 0.5 - oy)`, broadcast.
+    #[inline(always)]
+    fn depth_row(&self, y: i32) -> F32x8 {
+        F32x8::splat(self.z0 + self.zy * (y as f32 + 0.5 - self.oy))
+    }
+
+    /// The depth plane's part that depends on the column, at the 8 pixels of the block at
+    /// tile column `bx`: `zx (x + 0.5 - ox)`.
+    #[inline(always)]
+    fn depth_x(&self, bx: usize) -> F32x8 {
+        let x = (self.tile.x0 + bx) as f32;
+        let xs = ((F32x8::splat(x) + lane_offsets()) + F32x8::splat(0.5)) - F32x8::splat(self.ox);
+        F32x8::splat(self.zx) * xs
+    }
+
+    /// Depth-tests the lanes `mask` of tile row `y` (absolute), block at tile column `bx`,
+    /// whose depths are `z`.
+    #[inline(always)]
+    fn block_z<const COUNT: bool>(&mut self, y: i32, bx: usize, z: F32x8, mask: Mask8) {
         let row = (y as usize - self.tile.y0) * TILE_SIZE + bx;
         if COUNT && let Some(c) = &mut self.coverage {
             let bits = mask.bits();
@@ -525,10 +549,6 @@ impl<'a> Target<'a> {
                 }
             }
         }
-        let z_row = self.z0 + self.zy * (y as f32 + 0.5 - self.oy);
-        let x = (self.tile.x0 + bx) as f32;
-        let xs = ((F32x8::splat(x) + lane_offsets()) + F32x8::splat(0.5)) - F32x8::splat(self.ox);
-        let z = F32x8::splat(z_row) + F32x8::splat(self.zx) * xs;
         depth_test8(self.depth, self.ids, row, z, self.id, mask);
     }
 }
@@ -640,10 +660,12 @@ fn raster_small<const COUNT: bool>(target: &mut Target, edges: &SmallEdges, span
     if hi - lo < LANES {
         // One block per row (most triangles of a finely tessellated mesh).
         let columns = Mask8::from_bits(column_mask(first, lo, hi));
+        let z_x = target.depth_x(first);
         for y in y_start..=y_end {
             // No branch on the mask: an empty row's masked test writes nothing, and costs
             // less than the misprediction of a branch whose outcome differs per triangle.
-            target.block_mask::<COUNT>(y, first, row.covered() & columns);
+            let z = target.depth_row(y) + z_x;
+            target.block_z::<COUNT>(y, first, z, row.covered() & columns);
             row.step(&step_y);
         }
         return;
@@ -656,10 +678,14 @@ fn raster_small<const COUNT: bool>(target: &mut Target, edges: &SmallEdges, span
     }
     if n <= BRANCHLESS_BLOCKS {
         // Narrow: every block of every row, unconditionally (as in the one-block case).
+        let z_x: [F32x8; BRANCHLESS_BLOCKS] =
+            std::array::from_fn(|k| target.depth_x(first + k * LANES));
         for y in y_start..=y_end {
             let mut e = row;
-            for (k, &columns) in columns[..n].iter().enumerate() {
-                target.block_mask::<COUNT>(y, first + k * LANES, e.covered() & columns);
+            let z_row = target.depth_row(y);
+            for (k, (&columns, &z_x)) in columns[..n].iter().zip(&z_x).enumerate() {
+                let z = z_row + z_x;
+                target.block_z::<COUNT>(y, first + k * LANES, z, e.covered() & columns);
                 e.step(&step8);
             }
             row.step(&step_y);
