@@ -928,14 +928,16 @@ pub fn resolve_segment(
     let mut remaining = mask & lanes_not_equal(ids, id);
     while remaining != 0 {
         let id = ids[remaining.trailing_zeros() as usize];
-        let lanes = !lanes_not_equal(ids, id);
+        let m = Mask8::lanes_equal(ids, id);
         let (a, b, iw, side) = resolve_triangle(src, cache, id, px, py)?;
-        let m = Mask8::from_bits(lanes);
-        seg.a = m.select3(a, seg.a);
+        if src.rays.is_none() || src.faces.is_some() {
+            // (Per-pixel shading takes the position from the ray below.)
+            seg.a = m.select3(a, seg.a);
+        }
         seg.b = m.select3(b, seg.b);
         inv_w = m.select(iw, inv_w);
         seg.sides = m.select_u32(side, seg.sides);
-        remaining &= !lanes;
+        remaining &= !(m.bits() as u8);
     }
     if let (Some(rays), None) = (&src.rays, src.faces) {
         let dir =

@@ -586,6 +586,14 @@ impl Mask8 {
         Self(wide::bytemuck::cast(set))
     }
 
+    /// The lanes where `ids[i] == id` (the vector form of [`lanes_not_equal`]'s complement).
+    #[inline(always)]
+    #[must_use]
+    pub fn lanes_equal(ids: &[u32; LANES], id: u32) -> Self {
+        let eq = wide::u32x8::new(*ids).simd_eq(wide::u32x8::splat(id));
+        Self(wide::bytemuck::cast(eq))
+    }
+
     /// `if self { a } else { b }` per lane, for a u32 value `a` and u32 lanes `b`.
     #[inline(always)]
     #[must_use]
@@ -976,6 +984,10 @@ mod tests {
         let q = lanes(|i| [0.0, 0.5, 1.0, 2.0, -1.0, 127.4 / 255.0, 0.999, 0.002][i]).to_u8();
         assert_eq!(q, [0, 128, 255, 255, 0, 127, 255, 1]);
         assert_eq!(lanes_not_equal(&[7, 9, 9, 7, 7, 7, 7, 1], 7), 0b1000_0110);
+        let ids = [7, 9, 9, 7, u32::MAX, 7, 7, 1];
+        assert_eq!(Mask8::lanes_equal(&ids, 9).bits(), 0b0000_0110);
+        assert_eq!(Mask8::lanes_equal(&ids, u32::MAX).bits(), 0b0001_0000);
+        assert_eq!(Mask8::lanes_equal(&ids, 3).bits(), 0);
         // Edges -2 + k, 5 - k and 100 at lanes k: covered where k >= 2 and k <= 5.
         let mut edges = EdgeBlock::new([-2, 5, 100], [1, -1, 0]);
         assert_eq!(edges.covered().bits(), 0b0011_1100);
