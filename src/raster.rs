@@ -746,6 +746,13 @@ impl SurfaceSource<'_> {
         )
     }
 
+    /// The camera's rays when the resolve takes positions from them (per-pixel shading; not
+    /// with flat colors): the one test of that mode.
+    #[inline(always)]
+    fn position_rays(&self) -> Option<&EyeRays> {
+        self.rays.as_ref().filter(|_| self.faces.is_none())
+    }
+
     /// Flat shading: the color of the side of `tri` that is seen (`None` when the mode is not
     /// flat, or the face is unknown).
     #[must_use]
@@ -877,7 +884,7 @@ fn resolve_triangle(
         y: plane(&t.attr[c + 1]),
         z: plane(&t.attr[c + 2]),
     };
-    Some(if src.rays.is_some() {
+    Some(if src.position_rays().is_some() {
         // The normal is normalized by the kernel, so its scale `w` is left out; the position
         // follows from `w`, once per segment (`resolve_segment`).
         (Vec3x8::ZERO, planes3(3), iw, t.side)
@@ -930,7 +937,7 @@ pub fn resolve_segment(
         let id = ids[remaining.trailing_zeros() as usize];
         let m = Mask8::lanes_equal(ids, id);
         let (a, b, iw, side) = resolve_triangle(src, cache, id, px, py)?;
-        if src.rays.is_none() || src.faces.is_some() {
+        if src.position_rays().is_none() {
             // (Per-pixel shading takes the position from the ray below.)
             seg.a = m.select3(a, seg.a);
         }
@@ -939,7 +946,7 @@ pub fn resolve_segment(
         seg.sides = m.select_u32(side, seg.sides);
         remaining &= !(m.bits() as u8);
     }
-    if let (Some(rays), None) = (&src.rays, src.faces) {
+    if let Some(rays) = src.position_rays() {
         let dir =
             Vec3x8::splat(rays.dx).mul_add(lane_offsets(), Vec3x8::splat(rays.direction(px, py)));
         seg.a = dir.mul_add(F32x8::ONE / inv_w, Vec3x8::splat(rays.eye));

@@ -497,8 +497,7 @@ pub fn depth_test8(
 #[inline(always)]
 #[must_use]
 pub fn lanes_not_equal(ids: &[u32; LANES], none: u32) -> u8 {
-    let eq = wide::u32x8::new(*ids).simd_eq(wide::u32x8::splat(none));
-    !(eq.to_bitmask() as u8)
+    !(Mask8::lanes_equal(ids, none).bits() as u8)
 }
 
 /// Packs three channels in `[0, 1]` into 8-bit RGBA pixels `r | g << 8 | b << 16 | 255 << 24`
@@ -586,7 +585,7 @@ impl Mask8 {
         Self(wide::bytemuck::cast(set))
     }
 
-    /// The lanes where `ids[i] == id` (the vector form of [`lanes_not_equal`]'s complement).
+    /// The lanes where `ids[i] == id` ([`lanes_not_equal`] is its complement as bits).
     #[inline(always)]
     #[must_use]
     pub fn lanes_equal(ids: &[u32; LANES], id: u32) -> Self {
