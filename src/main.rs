@@ -104,12 +104,15 @@ trait PairValue: std::str::FromStr {
     const EXPECTED: &'static str;
 }
 
+/// What an `A,B` option of integers expects.
+const TWO_INTEGERS: &str = "two non-negative integers separated by a comma";
+
 impl PairValue for usize {
-    const EXPECTED: &'static str = "two non-negative integers separated by a comma";
+    const EXPECTED: &'static str = TWO_INTEGERS;
 }
 
 impl PairValue for u32 {
-    const EXPECTED: &'static str = "two non-negative integers separated by a comma";
+    const EXPECTED: &'static str = TWO_INTEGERS;
 }
 
 impl PairValue for f32 {
