@@ -732,18 +732,18 @@ impl SurfaceSource<'_> {
     #[inline(always)]
     #[must_use]
     pub fn shade_tri(&self, chunk: &SetupChunk, tri: &RasterTri) -> ShadeTri {
-        let with_a = self.rays.is_none();
-        let [r0, r1, r2] = tri.verts;
-        let v = &self.vertices;
-        ShadeTri::new(
-            tri,
-            [
-                v.attributes(chunk, r0, with_a),
-                v.attributes(chunk, r1, with_a),
-                v.attributes(chunk, r2, with_a),
-            ],
-            with_a,
-        )
+        /// One copy per value of `with_a`, each free of tests of it.
+        #[inline(always)]
+        fn planes(v: &VertexSource, chunk: &SetupChunk, tri: &RasterTri, with_a: bool) -> ShadeTri {
+            let [r0, r1, r2] = tri.verts;
+            let at = |r| v.attributes(chunk, r, with_a);
+            ShadeTri::new(tri, [at(r0), at(r1), at(r2)], with_a)
+        }
+        if self.rays.is_none() {
+            planes(&self.vertices, chunk, tri, true)
+        } else {
+            planes(&self.vertices, chunk, tri, false)
+        }
     }
 
     /// The camera's rays when the resolve takes positions from them (per-pixel shading; not
@@ -795,15 +795,7 @@ impl PlaneCache {
     pub fn new() -> Self {
         Self {
             ids: [NO_TRIANGLE; CACHE_ENTRIES],
-            planes: vec![
-                ShadeTri {
-                    origin: glam::Vec2::ZERO,
-                    inv_w: [0.0; 3],
-                    attr: [[0.0; 3]; 6],
-                    side: 0,
-                };
-                CACHE_ENTRIES
-            ],
+            planes: vec![ShadeTri::ZERO; CACHE_ENTRIES],
         }
     }
 
@@ -872,25 +864,26 @@ fn resolve_triangle(
     let t = cache.get(src, id)?;
     let dx = F32x8::splat(px - t.origin.x) + lane_offsets();
     let dy = F32x8::splat(py - t.origin.y);
-    let plane = |p: &[f32; 3]| {
+    // Lane `k` of a plane group, at the segment's 8 pixels.
+    let plane = |p: &[glam::Vec4; 3], k: usize| {
         dx.mul_add(
-            F32x8::splat(p[1]),
-            dy.mul_add(F32x8::splat(p[2]), F32x8::splat(p[0])),
+            F32x8::splat(p[1][k]),
+            dy.mul_add(F32x8::splat(p[2][k]), F32x8::splat(p[0][k])),
         )
     };
-    let iw = plane(&t.inv_w);
-    let planes3 = |c: usize| Vec3x8 {
-        x: plane(&t.attr[c]),
-        y: plane(&t.attr[c + 1]),
-        z: plane(&t.attr[c + 2]),
+    let iw = plane(&t.b, 3);
+    let planes3 = |p: &[glam::Vec4; 3]| Vec3x8 {
+        x: plane(p, 0),
+        y: plane(p, 1),
+        z: plane(p, 2),
     };
     Some(if src.position_rays().is_some() {
         // The normal is normalized by the kernel, so its scale `w` is left out; the position
         // follows from `w`, once per segment (`resolve_segment`).
-        (Vec3x8::ZERO, planes3(3), iw, t.side)
+        (Vec3x8::ZERO, planes3(&t.b), iw, t.side)
     } else {
         let w = F32x8::ONE / iw;
-        (planes3(0) * w, planes3(3) * w, iw, t.side)
+        (planes3(&t.a) * w, planes3(&t.b) * w, iw, t.side)
     })
 }
 

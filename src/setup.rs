@@ -19,7 +19,7 @@
 
 use std::ops::Range;
 
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec4};
 
 use crate::bin::{Bins, TileGrid, TileRect};
 use crate::camera::Viewport;
@@ -751,30 +751,54 @@ impl VertexSource<'_> {
             }
         } else {
             let i = r as usize;
+            // Cut to one length: the vertex's index is checked once for both arrays.
+            let n = self.vertices.screen.len().min(self.b.len());
+            let (screen, b) = (&self.vertices.screen[..n], &self.b[..n]);
             VertexAttributes {
-                inv_w: self.vertices.screen[i].inv_w,
+                inv_w: screen[i].inv_w,
                 a: if with_a { self.a[i] } else { Vec3::ZERO },
-                b: self.b[i],
+                b: b[i],
             }
         }
     }
 }
 
 /// The perspective-correct attribute planes of a triangle, set up when it wins a pixel.
+///
+/// Each plane group holds four planes side by side, one per vector lane: `[0]` the values at
+/// the origin, `[1]` their `d/dx`, `[2]` their `d/dy`. So the planes are set up with four-lane
+/// vector arithmetic (the same operations per lane as one plane at a time, so the same bits),
+/// and the resolve broadcasts any one coefficient from memory.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ShadeTri {
+    /// Planes of the second attribute divided by `w` (`b.xyz / w`) and, in lane 3, of `1/w`.
+    pub b: [Vec4; 3],
+    /// Planes of the first attribute divided by `w` (`a.xyz / w`, lane 3 zero); all zero
+    /// when it was not set up.
+    pub a: [Vec4; 3],
     /// Screen position of vertex 0 in pixels: the origin of the planes.
     pub origin: Vec2,
-    /// Plane of `1/w`: `[c, d/dx, d/dy]`.
-    pub inv_w: [f32; 3],
-    /// Planes of the six attribute components divided by `w` (`a.xyz`, `b.xyz`).
-    pub attr: [[f32; 3]; 6],
     /// The triangle's side id ([`RasterTri::side`]), kept here so that the resolve of a
     /// cached triangle needs nothing else.
     pub side: u32,
 }
 
+/// The planes of four values per vertex at once (see [`plane`]).
+#[inline(always)]
+fn plane4(f: [Vec4; 3], g: [f32; 4]) -> [Vec4; 3] {
+    let (d1, d2) = (f[1] - f[0], f[2] - f[0]);
+    [f[0], d1 * g[0] + d2 * g[2], d1 * g[1] + d2 * g[3]]
+}
+
 impl ShadeTri {
+    /// No triangle: every plane zero.
+    pub const ZERO: Self = Self {
+        b: [Vec4::ZERO; 3],
+        a: [Vec4::ZERO; 3],
+        origin: Vec2::ZERO,
+        side: 0,
+    };
+
     /// Sets up the planes of triangle `tri` whose vertices (in `tri`'s order) carry `v`.
     ///
     /// Without `with_a` the planes of the first attribute are left zero.
@@ -783,18 +807,16 @@ impl ShadeTri {
     pub fn new(tri: &RasterTri, v: [VertexAttributes; 3], with_a: bool) -> Self {
         let s = map3([0, 1, 2], |i| pixels(tri.x[i], tri.y[i]));
         let g = barycentric_gradients(s);
-        let iw = map3(v, |q| q.inv_w);
-        let mut attr = [[0.0f32; 3]; 6];
-        for c in 0..3 {
-            if with_a {
-                attr[c] = plane([v[0].a[c] * iw[0], v[1].a[c] * iw[1], v[2].a[c] * iw[2]], g);
-            }
-            attr[c + 3] = plane([v[0].b[c] * iw[0], v[1].b[c] * iw[1], v[2].b[c] * iw[2]], g);
-        }
+        let b = plane4(map3(v, |q| q.b.extend(1.0) * q.inv_w), g);
+        let a = if with_a {
+            plane4(map3(v, |q| q.a.extend(0.0) * q.inv_w), g)
+        } else {
+            [Vec4::ZERO; 3]
+        };
         Self {
+            b,
+            a,
             origin: s[0],
-            inv_w: plane(iw, g),
-            attr,
             side: tri.side,
         }
     }
@@ -805,20 +827,22 @@ impl ShadeTri {
     #[must_use]
     pub fn attributes_at(&self, x: f32, y: f32) -> (Vec3, Vec3) {
         let w = self.w_at(x, y);
-        let a = self.attr.map(|p| self.plane_at(&p, x, y) * w);
-        (Vec3::new(a[0], a[1], a[2]), Vec3::new(a[3], a[4], a[5]))
+        (
+            self.planes_at(&self.a, x, y).truncate() * w,
+            self.planes_at(&self.b, x, y).truncate() * w,
+        )
     }
 
     /// The perspective-correct clip `w` at pixel center `(x, y)`: `1 / plane(1/w)`.
     #[inline]
     #[must_use]
     pub fn w_at(&self, x: f32, y: f32) -> f32 {
-        1.0 / self.plane_at(&self.inv_w, x, y)
+        1.0 / self.planes_at(&self.b, x, y).w
     }
 
-    /// A plane of this triangle at `(x, y)`.
+    /// A plane group of this triangle at `(x, y)`.
     #[inline]
-    fn plane_at(&self, p: &[f32; 3], x: f32, y: f32) -> f32 {
+    fn planes_at(&self, p: &[Vec4; 3], x: f32, y: f32) -> Vec4 {
         let (dx, dy) = (x - self.origin.x, y - self.origin.y);
         p[0] + p[1] * dx + p[2] * dy
     }
@@ -853,6 +877,75 @@ mod tests {
             (back.verts, back.face, back.side),
             (tri.verts, tri.face, tri.side)
         );
+    }
+
+    /// Four planes at once ([`plane4`]) are, lane by lane, the bits of one plane at a time
+    /// ([`plane`]), for values and gradients of every magnitude and sign.
+    #[test]
+    fn four_planes_at_once_are_four_single_planes() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let m = (state >> 40) as f32 / (1u64 << 24) as f32 - 0.5;
+            m * 10f32.powi((state % 13) as i32 - 6)
+        };
+        for _ in 0..1000 {
+            let f = [0; 3].map(|_| Vec4::new(next(), next(), next(), next()));
+            let g = [next(), next(), next(), next()];
+            let four = plane4(f, g);
+            for lane in 0..4 {
+                let one = plane([f[0][lane], f[1][lane], f[2][lane]], g);
+                for k in 0..3 {
+                    assert_eq!(four[k][lane].to_bits(), one[k].to_bits(), "{f:?} {g:?}");
+                }
+            }
+        }
+    }
+
+    /// A triangle's planes give back each vertex's attributes and `w` at its own position,
+    /// and perspective-correct values between them: at the screen centroid `(sum a/w) /
+    /// (sum 1/w)`. Without the first attribute its planes stay zero.
+    #[test]
+    fn the_planes_interpolate_perspective_correctly() {
+        let (px, py) = ([10.25f32, 70.5, 30.0], [5.0f32, 20.75, 60.5]);
+        let fixed = |p: f32| (p * FIXED_ONE as f32) as i32;
+        let tri = RasterTri {
+            x: px.map(fixed),
+            y: py.map(fixed),
+            z: [0.0; 3],
+            bbox: [0; 4],
+            verts: [0, 1, 2],
+            face: 0,
+            side: 5,
+        };
+        let v = [
+            (0.5, Vec3::new(1.0, 2.0, 3.0), Vec3::new(0.0, 0.0, 1.0)),
+            (0.25, Vec3::new(-4.0, 0.5, 8.0), Vec3::new(1.0, 0.0, 0.0)),
+            (0.125, Vec3::new(2.0, -6.0, 1.0), Vec3::new(0.0, -1.0, 0.5)),
+        ]
+        .map(|(inv_w, a, b)| VertexAttributes { inv_w, a, b });
+        let close = |x: Vec3, y: Vec3| (x - y).length() <= 1e-5 * y.length().max(1.0);
+        let planes = ShadeTri::new(&tri, v, true);
+        assert_eq!(planes.side, 5);
+        for (k, q) in v.iter().enumerate() {
+            let (a, b) = planes.attributes_at(px[k], py[k]);
+            assert!(close(a, q.a) && close(b, q.b), "vertex {k}: {a} {b}");
+            assert!((planes.w_at(px[k], py[k]) * q.inv_w - 1.0).abs() < 1e-5);
+        }
+        let (cx, cy) = (px.iter().sum::<f32>() / 3.0, py.iter().sum::<f32>() / 3.0);
+        let iw: f32 = v.iter().map(|q| q.inv_w).sum();
+        let want_a = v.iter().map(|q| q.a * q.inv_w).sum::<Vec3>() / iw;
+        let want_b = v.iter().map(|q| q.b * q.inv_w).sum::<Vec3>() / iw;
+        let (a, b) = planes.attributes_at(cx, cy);
+        assert!(
+            close(a, want_a) && close(b, want_b),
+            "{a} {want_a} {b} {want_b}"
+        );
+        let without = ShadeTri::new(&tri, v, false);
+        assert_eq!((without.a, without.b), ([Vec4::ZERO; 3], planes.b));
+        assert_eq!(without.attributes_at(cx, cy).0, Vec3::ZERO);
     }
 
     /// The batch path ([`setup8`] and `Setup8::emit`) sets up exactly what [`setup_one`] does,
