@@ -182,8 +182,19 @@ fn raster_list(
         // Eight triangles' small-path preambles at once (a last, partial group padded
         // with its last triangle, whose lanes are not read).
         let last = group.len() - 1;
-        let tris: [&RasterTri; LANES] =
-            std::array::from_fn(|k| &raster[group[k.min(last)] as usize]);
+        // Written out: `std::array::from_fn` here was an out-of-line call per group (12 M
+        // instructions per 1M-triangle frame).
+        let pick = |k: usize| &raster[group[k.min(last)] as usize];
+        let tris: [&RasterTri; LANES] = [
+            pick(0),
+            pick(1),
+            pick(2),
+            pick(3),
+            pick(4),
+            pick(5),
+            pick(6),
+            pick(7),
+        ];
         let set = SmallSetup8::new(tile, &tris);
         for (k, &local) in group.iter().enumerate() {
             if let Some(&ahead) = list.get(g * LANES + k + PREFETCH_AHEAD) {
@@ -193,7 +204,7 @@ fn raster_list(
             let id = triangle_id(chunk, local);
             if set.small & bit != 0 {
                 let (edges, span) = set.lane(k);
-                let mut target = Target::new(tile, tri, id, buf);
+                let mut target = Target::at(tile, tri, id, buf, set.origin(k));
                 if target.coverage.is_some() {
                     raster_small::<true>(&mut target, &edges, &span);
                 } else {
@@ -231,6 +242,10 @@ struct SmallSetup8 {
     first: [i32; LANES],
     lo: [i32; LANES],
     hi: [i32; LANES],
+    columns: [u32; LANES],
+    /// Per lane: the depth plane's origin in pixels ([`Target::at`]).
+    ox: [f32; LANES],
+    oy: [f32; LANES],
 }
 
 impl SmallSetup8 {
@@ -264,6 +279,13 @@ impl SmallSetup8 {
         // `blocks(lo, hi)`'s first block: `n` blocks, moved left off the tile's right edge.
         let n = (hi - lo + i32x8::splat(LANES as i32)) >> 3;
         let first = lo.min(s(TILE_SIZE) - (n << 3));
+        // `column_mask(first, lo, hi)`, where `lo - first < LANES` (lanes of other spans get
+        // values nobody reads).
+        let cast = wide::bytemuck::cast::<i32x8, u32x8>;
+        let ff = i32x8::splat(0xff);
+        let to = (hi - first).min(s(LANES - 1));
+        let columns = (ff << cast(lo - first)) & (ff >> cast(s(LANES - 1) - to));
+        let origin = |v: i32x8| v.round_float() * wide::f32x8::splat(1.0 / FIXED_ONE as f32);
         let shift = FIXED_ONE.trailing_zeros() as i32;
         let half = i32x8::splat(FIXED_HALF);
         let (cx, cy) = (
@@ -282,6 +304,9 @@ impl SmallSetup8 {
             first: first.to_array(),
             lo: lo.to_array(),
             hi: hi.to_array(),
+            columns: cast(columns).to_array(),
+            ox: origin(x[0]).to_array(),
+            oy: origin(y[0]).to_array(),
         };
         for i in 0..3 {
             // `edge_terms` and `SmallEdges::new`, lane by lane.
@@ -315,8 +340,15 @@ impl SmallSetup8 {
                 first: self.first[k] as usize,
                 lo: self.lo[k] as usize,
                 hi: self.hi[k] as usize,
+                columns: self.columns[k] as u8,
             },
         )
+    }
+
+    /// Lane `k`'s depth plane origin.
+    #[inline(always)]
+    fn origin(&self, k: usize) -> [f32; 2] {
+        [self.ox[k], self.oy[k]]
     }
 }
 
@@ -491,6 +523,19 @@ impl<'a> Target<'a> {
     /// The target of triangle `tri` with id `id` in the tile's buffers.
     #[inline(always)]
     fn new(tile: &'a TileRectPx, tri: &RasterTri, id: u32, buf: &'a mut TileBuffers) -> Self {
+        let origin = [tri.x[0], tri.y[0]].map(|c| c as f32 / FIXED_ONE as f32);
+        Self::at(tile, tri, id, buf, origin)
+    }
+
+    /// [`Target::new`] with the depth plane's origin (vertex 0 in pixels) given.
+    #[inline(always)]
+    fn at(
+        tile: &'a TileRectPx,
+        tri: &RasterTri,
+        id: u32,
+        buf: &'a mut TileBuffers,
+        [ox, oy]: [f32; 2],
+    ) -> Self {
         let [z0, zx, zy] = tri.z;
         Self {
             tile,
@@ -501,8 +546,8 @@ impl<'a> Target<'a> {
             z0,
             zx,
             zy,
-            ox: tri.x[0] as f32 / FIXED_ONE as f32,
-            oy: tri.y[0] as f32 / FIXED_ONE as f32,
+            ox,
+            oy,
         }
     }
 
@@ -590,6 +635,7 @@ pub fn raster_triangle<const COUNT: bool>(
             first,
             lo,
             hi,
+            columns: column_mask(first, lo, hi),
         };
         raster_small::<COUNT>(&mut target, &edges, &span);
         return;
@@ -638,6 +684,9 @@ struct SmallSpan {
     first: usize,
     lo: usize,
     hi: usize,
+    /// `column_mask(first, lo, hi)`: the first block's columns (its only block when
+    /// `hi - lo < LANES`).
+    columns: u8,
 }
 
 /// The small-triangle path of [`raster_triangle`], from its preamble: `edges` at the first
@@ -650,6 +699,7 @@ fn raster_small<const COUNT: bool>(target: &mut Target, edges: &SmallEdges, span
         first,
         lo,
         hi,
+        columns,
     } = span;
     // Edge values fit i32 here (see BLOCK_EXTENT): step them per block and per row.
     let step8 = EdgeBlock::delta(edges.step_x.map(|s| s * LANES as i32));
@@ -659,7 +709,7 @@ fn raster_small<const COUNT: bool>(target: &mut Target, edges: &SmallEdges, span
     let mut row = EdgeBlock::new(edges.at, edges.step_x);
     if hi - lo < LANES {
         // One block per row (most triangles of a finely tessellated mesh).
-        let columns = Mask8::from_bits(column_mask(first, lo, hi));
+        let columns = Mask8::from_bits(columns);
         let z_x = target.depth_x(first);
         for y in y_start..=y_end {
             // No branch on the mask: an empty row's masked test writes nothing, and costs
