@@ -242,6 +242,7 @@ struct SmallSetup8 {
     first: [i32; LANES],
     lo: [i32; LANES],
     hi: [i32; LANES],
+    /// Per lane: the first block's column mask ([`SmallSpan`]'s `columns`).
     columns: [u32; LANES],
     /// Per lane: the depth plane's origin in pixels ([`Target::at`]).
     ox: [f32; LANES],
@@ -279,8 +280,9 @@ impl SmallSetup8 {
         // `blocks(lo, hi)`'s first block: `n` blocks, moved left off the tile's right edge.
         let n = (hi - lo + i32x8::splat(LANES as i32)) >> 3;
         let first = lo.min(s(TILE_SIZE) - (n << 3));
-        // `column_mask(first, lo, hi)`, where `lo - first < LANES` (lanes of other spans get
-        // values nobody reads).
+        // `column_mask(first, lo, hi)`: the first block starts at most 7 columns left of `lo`
+        // (`hi < TILE_SIZE` and the `n` blocks cover `lo..=hi`), so `0 <= lo - first < LANES`
+        // and the shifts stay in range; lanes with an empty box get values nobody reads.
         let cast = wide::bytemuck::cast::<i32x8, u32x8>;
         let ff = i32x8::splat(0xff);
         let to = (hi - first).min(s(LANES - 1));
