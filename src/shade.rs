@@ -384,15 +384,18 @@ pub(crate) struct SideTerms {
 /// folded in advance, so that per light the lanes compute just
 ///
 /// - `L = P - p`, `1/|L|` (one refined rsqrt), `n.l = (n.L)/|L|`, `l.v = (L.v)/|L|`,
-/// - the attenuation `1/(a + b d + c d^2)` with `d = |L|^2 / |L|`,
+/// - the attenuation `1/(a + b d + c d^2)` with `d = |L|^2 / |L|`, by the reciprocal
+///   estimate alone ([`F32x8::recip_estimate`]: relative error at most 1.5 * 2^-12, which the
+///   light's terms take linearly, at most 0.1 of a quantization step),
 /// - the specular base: Blinn `n.h = (n.l + n.v) / sqrt(2 + 2 l.v)` (as `vectors::halfway`,
 ///   zero where `l = -v`), Phong `r.v = 2 (n.l)(n.v) - l.v` (`r = 2(n.l)n - l` dotted with `v`),
 /// - the power by [`Power`] (repeated squaring for integer shininess); for an even integer
 ///   shininess `s` Blinn's term is `((n.h)^2)^(s/2)`, `(n.h)^2 = (n.l + n.v)^2 / (2 + 2 l.v)`
 ///   (zero where `n.h < 0`), by a reciprocal instead of a reciprocal square root,
 ///
-/// without forming `l`, `h` or `r` as vectors. The algebra is exact; only roundings differ
-/// from [`Lighting8::shade`], and both are held to the scalar reference by the same tests.
+/// without forming `l`, `h` or `r` as vectors. The algebra is exact; roundings and the
+/// attenuation's estimate differ from [`Lighting8::shade`], and both are held to the scalar
+/// reference by the same tests.
 #[derive(Clone, Debug)]
 pub(crate) struct OneSide {
     pub(crate) lights: Vec<PlainLight>,
@@ -483,7 +486,11 @@ impl OneSide {
                 let inv = len2.rsqrt();
                 if let Some([a, b, c]) = light.attenuation8 {
                     let d = len2 * inv;
-                    gain[g] = d.mul_add(c, b).mul_add(d, a).recip();
+                    // The estimate alone: the light's terms scale linearly with the gain, so
+                    // its relative error (at most 1.5 * 2^-12) moves a channel by at most 0.1
+                    // of a quantization step. The Newton step cost two of the light's 46
+                    // operations on the FMA pipes; criterion `shade/simd8/4_lights` 3-4%.
+                    gain[g] = d.mul_add(c, b).mul_add(d, a).recip_estimate();
                 }
                 n_dot_l[g] = n.dot(to_light) * inv;
                 l_dot_v = to_light.dot(v) * inv;

@@ -151,6 +151,16 @@ impl F32x8 {
         Self(e.mul_add(r, r))
     }
 
+    /// The hardware's `1 / x` estimate alone, without a Newton step: relative error at most
+    /// 1.5 * 2^-12 (3.7e-4; the bound of SSE/AVX `rcpps`), for `x` in `[2^-126, 2^126]`.
+    /// For a factor that scales a result linearly, where that error stays far below one
+    /// quantization step; [`F32x8::recip`] where the result is raised to a power.
+    #[inline(always)]
+    #[must_use]
+    pub fn recip_estimate(self) -> Self {
+        Self(self.0.recip())
+    }
+
     /// `|x|` per lane.
     #[inline(always)]
     #[must_use]
@@ -944,6 +954,21 @@ mod tests {
             let v: [f32; LANES] = std::array::from_fn(|i| values[(i + k) % values.len()]);
             for (r, v) in F32x8::new(v).recip().to_array().iter().zip(v) {
                 assert!((r * v - 1.0).abs() < 5e-7, "{v}: {r}");
+            }
+        }
+    }
+
+    #[test]
+    fn recip_estimate_is_within_its_documented_bound() {
+        // 4,096 values from 1e-30 to 1e30 (attenuation denominators), every mantissa region.
+        for k in 0..512 {
+            let v: [f32; LANES] = std::array::from_fn(|i| {
+                let t = (k * LANES + i) as f32 / (512 * LANES) as f32;
+                10f32.powf(-30.0 + 60.0 * t) * (1.0 + 0.123 * i as f32)
+            });
+            for (r, v) in F32x8::new(v).recip_estimate().to_array().iter().zip(v) {
+                let e = (f64::from(*r) * f64::from(v) - 1.0).abs() as f32;
+                assert!(e <= 1.5 / 4096.0, "{v}: {r} (relative error {e})");
             }
         }
     }
