@@ -500,11 +500,12 @@ impl OneSide {
                 l_dot_v = l.dot(v);
             }
             base[g] = if self.blinn {
-                // A refined rsqrt, and the attenuation above a refined reciprocal: no square
-                // root or division per light. Zen 3 has one unit for both, which each light
-                // used three times; the 10k frame's shading 27.8 -> 26.2 ms (medians of 6
-                // interleaved runs; on the Xeon host of the seventh sitting the square root
-                // and division had been 8% faster, before lights went in pairs).
+                // A refined rsqrt, and the attenuation above a reciprocal (since the
+                // seventeenth sitting its estimate alone): no square root or division per
+                // light. Zen 3 has one unit for both, which each light used three times; the
+                // 10k frame's shading 27.8 -> 26.2 ms (medians of 6 interleaved runs; on the
+                // Xeon host of the seventh sitting the square root and division had been 8%
+                // faster, before lights went in pairs).
                 let len2 = l_dot_v
                     .mul_add(F32x8::splat(2.0), F32x8::splat(2.0))
                     .max(F32x8::splat(1e-12));
