@@ -477,6 +477,11 @@ const BLOCK_EXTENT: i32 = 64 * FIXED_ONE;
 /// 12.4 -> 11.0 ms (one thread; 3 and 6 were within noise of 4).
 const BRANCHLESS_BLOCKS: usize = 4;
 
+/// The same for triangles of 5 to this many blocks per row, in a copy of their own (so that
+/// the narrower ones keep their 4 hoisted column depths in registers): the 10k frame's
+/// rasterization 5.1-5.5 -> 4.5-4.7 ms, where its spheres' triangles are 6 or 7 blocks wide.
+const WIDE_BRANCHLESS_BLOCKS: usize = 8;
+
 /// `max - min` of three fixed-point coordinates.
 #[inline]
 fn extent(v: &[i32; 3]) -> i32 {
@@ -729,19 +734,25 @@ fn raster_small<const COUNT: bool>(target: &mut Target, edges: &SmallEdges, span
         n += 1;
     }
     if n <= BRANCHLESS_BLOCKS {
-        // Narrow: every block of every row, unconditionally (as in the one-block case).
-        let z_x: [F32x8; BRANCHLESS_BLOCKS] =
-            std::array::from_fn(|k| target.depth_x(first + k * LANES));
-        for y in y_start..=y_end {
-            let mut e = row;
-            let z_row = target.depth_row(y);
-            for (k, (&columns, &z_x)) in columns[..n].iter().zip(&z_x).enumerate() {
-                let z = z_row + z_x;
-                target.block_z::<COUNT>(y, first + k * LANES, z, e.covered() & columns);
-                e.step(&step8);
-            }
-            row.step(&step_y);
-        }
+        branchless_rows::<COUNT, BRANCHLESS_BLOCKS>(
+            target,
+            span,
+            row,
+            &step8,
+            &step_y,
+            &columns[..n],
+        );
+        return;
+    }
+    if n <= WIDE_BRANCHLESS_BLOCKS {
+        branchless_rows::<COUNT, WIDE_BRANCHLESS_BLOCKS>(
+            target,
+            span,
+            row,
+            &step8,
+            &step_y,
+            &columns[..n],
+        );
         return;
     }
     for y in y_start..=y_end {
@@ -760,6 +771,33 @@ fn raster_small<const COUNT: bool>(target: &mut Target, edges: &SmallEdges, span
             e.step(&step8);
         }
         row.step(&step_y);
+    }
+}
+
+/// The narrow case of [`raster_small`]: every block of every row, unconditionally (as in its
+/// one-block case), for `columns.len() <= B` blocks per row; each block's depth is
+/// `depth_row(y) + depth_x(bx)`, with `depth_x` of the `B` first blocks hoisted out of the rows
+/// (the same operations as the other paths, so the same bits).
+#[inline(always)]
+fn branchless_rows<const COUNT: bool, const B: usize>(
+    target: &mut Target,
+    span: &SmallSpan,
+    mut row: EdgeBlock,
+    step8: &[wide::i32x8; 3],
+    step_y: &[wide::i32x8; 3],
+    columns: &[Mask8],
+) {
+    let (first, y_start, y_end) = (span.first, span.y_start, span.y_end);
+    let z_x: [F32x8; B] = std::array::from_fn(|k| target.depth_x(first + k * LANES));
+    for y in y_start..=y_end {
+        let mut e = row;
+        let z_row = target.depth_row(y);
+        for (k, (&columns, &z_x)) in columns.iter().zip(&z_x).enumerate() {
+            let z = z_row + z_x;
+            target.block_z::<COUNT>(y, first + k * LANES, z, e.covered() & columns);
+            e.step(step8);
+        }
+        row.step(step_y);
     }
 }
 
@@ -1003,6 +1041,59 @@ pub fn resolve_segment(
 mod tests {
     use super::*;
 
+    /// A xorshift generator from `state`: each call gives a value in `0..m`.
+    fn xorshift(mut state: u64) -> impl FnMut(u32) -> i32 {
+        move |m: u32| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state % u64::from(m)) as i32
+        }
+    }
+
+    /// A counter-clockwise triangle `(x, y)` (fixed point; snapped to half pixels with
+    /// `snap`, so that edges run through pixel centers, where the fill rule decides) with
+    /// depth plane `z`, its box clipped to a `width` x `height` image: `None` when it has no
+    /// area or its box no pixel center.
+    fn test_triangle(
+        [mut x, mut y]: [[i32; 3]; 2],
+        snap: bool,
+        z: [f32; 3],
+        (width, height): (i32, i32),
+    ) -> Option<RasterTri> {
+        if snap {
+            x = x.map(|v| v & !(FIXED_HALF - 1));
+            y = y.map(|v| v & !(FIXED_HALF - 1));
+        }
+        let area2 = i64::from(x[1] - x[0]) * i64::from(y[2] - y[0])
+            - i64::from(y[1] - y[0]) * i64::from(x[2] - x[0]);
+        if area2 == 0 {
+            return None;
+        }
+        if area2 < 0 {
+            x.swap(1, 2);
+            y.swap(1, 2);
+        }
+        let fixed = |v: i32| crate::fixed::Fixed::from_pixels(v as f32 / 256.0).unwrap();
+        let lo = |v: [i32; 3]| fixed(v[0].min(v[1]).min(v[2])).first_center_at_or_after();
+        let hi = |v: [i32; 3]| fixed(v[0].max(v[1]).max(v[2])).last_center_at_or_before();
+        let bbox = [
+            lo(x).max(0),
+            lo(y).max(0),
+            hi(x).min(width - 1),
+            hi(y).min(height - 1),
+        ];
+        (bbox[0] <= bbox[2] && bbox[1] <= bbox[3]).then(|| RasterTri {
+            x,
+            y,
+            z,
+            bbox: bbox.map(|v| v as u16),
+            verts: [0; 3],
+            face: 0,
+            side: 0,
+        })
+    }
+
     /// Prefetching changes nothing, even for the last element of an allocation, whose second
     /// prefetched line lies past its end.
     #[test]
@@ -1042,13 +1133,7 @@ mod tests {
             w: 128,
             h: 100,
         };
-        let mut state = 0x853c_49e6_748f_ea9bu64;
-        let mut next = |m: u32| {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state % u64::from(m)) as i32
-        };
+        let mut next = xorshift(0x853c_49e6_748f_ea9bu64);
         let mut tris = Vec::new();
         let mut sizes = [0usize; 3];
         while tris.len() < 301 {
@@ -1058,51 +1143,20 @@ mod tests {
                 (100 + next(190)) * FIXED_ONE + next(FIXED_ONE as u32),
                 (230 + next(150)) * FIXED_ONE + next(FIXED_ONE as u32),
             );
-            let mut x = [0; 3].map(|_| cx + next(reach as u32 + 1) - reach / 2);
-            let mut y = [0; 3].map(|_| cy + next(reach as u32 + 1) - reach / 2);
-            if tris.len() % 4 < 2 {
-                // On half-pixel steps: edges through pixel centers, horizontal and vertical
-                // ones, where the fill rule decides.
-                x = x.map(|v| v & !(FIXED_HALF - 1));
-                y = y.map(|v| v & !(FIXED_HALF - 1));
-            }
-            let area2 = i64::from(x[1] - x[0]) * i64::from(y[2] - y[0])
-                - i64::from(y[1] - y[0]) * i64::from(x[2] - x[0]);
-            if area2 == 0 {
-                continue;
-            }
-            if area2 < 0 {
-                x.swap(1, 2);
-                y.swap(1, 2);
-            }
-            let fixed = |v: i32| crate::fixed::Fixed::from_pixels(v as f32 / 256.0).unwrap();
-            let lo = |v: [i32; 3]| fixed(v[0].min(v[1]).min(v[2])).first_center_at_or_after();
-            let hi = |v: [i32; 3]| fixed(v[0].max(v[1]).max(v[2])).last_center_at_or_before();
-            let bbox = [
-                lo(x).max(0),
-                lo(y).max(0),
-                hi(x).min(width - 1),
-                hi(y).min(height - 1),
-            ];
-            if bbox[0] > bbox[2] || bbox[1] > bbox[3] {
-                continue;
-            }
-            sizes[usize::from(extent(&x) > 8 * FIXED_ONE)
-                + usize::from(extent(&x) > BLOCK_EXTENT)] += 1;
+            let x = [0; 3].map(|_| cx + next(reach as u32 + 1) - reach / 2);
+            let y = [0; 3].map(|_| cy + next(reach as u32 + 1) - reach / 2);
             let z = |v: i32| v as f32 / 1000.0;
-            tris.push(RasterTri {
-                x,
-                y,
-                z: [
-                    z(next(1000)),
-                    z(next(21) - 10) / 8.0,
-                    z(next(21) - 10) / 8.0,
-                ],
-                bbox: bbox.map(|v| v as u16),
-                verts: [0; 3],
-                face: 0,
-                side: 0,
-            });
+            let z = [
+                z(next(1000)),
+                z(next(21) - 10) / 8.0,
+                z(next(21) - 10) / 8.0,
+            ];
+            let Some(tri) = test_triangle([x, y], tris.len() % 4 < 2, z, (width, height)) else {
+                continue;
+            };
+            sizes[usize::from(extent(&tri.x) > 8 * FIXED_ONE)
+                + usize::from(extent(&tri.x) > BLOCK_EXTENT)] += 1;
+            tris.push(tri);
         }
         assert!(sizes.iter().all(|&n| n > 30), "every size class: {sizes:?}");
         let list: Vec<u32> = (0..tris.len() as u32).collect();
@@ -1126,6 +1180,94 @@ mod tests {
             );
             assert_eq!(batched.coverage, single.coverage);
         }
+    }
+
+    /// Every path of [`raster_triangle`] (one block per row, up to 4 and up to 8 blocks
+    /// without branches, wider small triangles, large ones) writes exactly the pixels whose
+    /// centers the i64 edge functions put inside, each with the one depth formula, on a tile
+    /// that clips some of them.
+    #[test]
+    fn every_raster_path_draws_the_pixels_the_edge_functions_select() {
+        let (width, height) = (500, 400);
+        let tile = TileRectPx {
+            x0: 256,
+            y0: 128,
+            w: 128,
+            h: 110,
+        };
+        let mut next = xorshift(0x9e37_79b9_7f4a_7c15u64);
+        // Triangles by blocks per row of the tile-clipped box: 1, 2-4, 5-8, 9, and large.
+        let mut classes = [0usize; 5];
+        let mut tested = 0;
+        while tested < 1500 {
+            let reach = [6, 30, 60, 64, 150][tested % 5] * FIXED_ONE;
+            let (cx, cy) = (
+                (250 + next(140)) * FIXED_ONE + next(FIXED_ONE as u32),
+                (120 + next(125)) * FIXED_ONE + next(FIXED_ONE as u32),
+            );
+            let mut x = [0; 3].map(|_| cx + next(reach as u32 + 1) - reach / 2);
+            let y = [0; 3].map(|_| cy + next(reach as u32 + 1) - reach / 2);
+            if tested % 5 == 3 {
+                // Exactly 64 pixels wide, from pixel center to pixel center inside the tile:
+                // 65 centers, the one box a small triangle can have with 9 blocks per row.
+                let left = (tile.x0 as i32 + next(60)) * FIXED_ONE + FIXED_HALF;
+                x = [left, left + BLOCK_EXTENT, left + next(BLOCK_EXTENT as u32)];
+            }
+            let z = [
+                0.2 + next(600) as f32 / 1000.0,
+                (next(21) - 10) as f32 / 8000.0,
+                (next(21) - 10) as f32 / 8000.0,
+            ];
+            let Some(tri) = test_triangle([x, y], tested % 3 == 0, z, (width, height)) else {
+                continue;
+            };
+            let (x, y, bbox) = (tri.x, tri.y, tri.bbox.map(i32::from));
+            let x_lo = bbox[0].max(tile.x0 as i32);
+            let x_hi = bbox[2].min((tile.x0 + tile.w) as i32 - 1);
+            if x_lo > x_hi
+                || bbox[1].max(tile.y0 as i32) > bbox[3].min((tile.y0 + tile.h) as i32 - 1)
+            {
+                continue;
+            }
+            let blocks = (x_hi - x_lo) as usize / LANES + 1;
+            let large = extent(&x) > BLOCK_EXTENT || extent(&y) > BLOCK_EXTENT;
+            classes[match blocks {
+                _ if large => 4,
+                1 => 0,
+                2..=BRANCHLESS_BLOCKS => 1,
+                _ if blocks <= WIDE_BRANCHLESS_BLOCKS => 2,
+                _ => 3,
+            }] += 1;
+            let mut buf = TileBuffers::new(false);
+            buf.clear();
+            raster_triangle::<false>(&tile, &tri, 7, &mut buf);
+            let edges = [Edge::new(&tri, 0), Edge::new(&tri, 1), Edge::new(&tri, 2)];
+            let [ox, oy] = [x[0], y[0]].map(|c| c as f32 / FIXED_ONE as f32);
+            for ty in 0..TILE_SIZE {
+                for tx in 0..TILE_SIZE {
+                    let (px, py) = ((tile.x0 + tx) as i64, (tile.y0 + ty) as i64);
+                    let inside = tx < tile.w
+                        && ty < tile.h
+                        && edges
+                            .iter()
+                            .all(|e| e.origin + e.step_x * px + e.step_y * py >= 0);
+                    let i = ty * TILE_SIZE + tx;
+                    let want_id = if inside { 7 } else { NO_TRIANGLE };
+                    assert_eq!(buf.id[i], want_id, "pixel ({px}, {py}) of {tri:?}");
+                    if inside {
+                        let z_row = z[0] + z[2] * (py as f32 + 0.5 - oy);
+                        let want = z_row + z[1] * ((px as f32 + 0.5) - ox);
+                        assert_eq!(
+                            buf.depth[i].to_bits(),
+                            want.to_bits(),
+                            "depth at ({px}, {py})"
+                        );
+                    }
+                }
+            }
+            tested += 1;
+        }
+        assert!(classes.iter().all(|&n| n >= 40), "every class: {classes:?}");
     }
 
     /// The i32 edges of the block path are the i64 edges of the span path, at every pixel a
