@@ -609,7 +609,7 @@ impl<'a> Target<'a> {
 ///
 /// Two paths with the same coverage and depth per pixel: triangles up to 64 pixels
 /// across (nearly all of a tessellated mesh) test 8-pixel blocks of their bounding box with
-/// i32 edge functions, no per-pixel branch (and, up to 4 blocks per row,
+/// i32 edge functions, no per-pixel branch (and, up to 8 blocks per row, nearly all of them,
 /// no branch on a block's coverage either: a masked depth test of an empty block writes
 /// nothing, and costs less than a branch that goes a different way for each small triangle);
 /// larger ones get, per row, the exact span where all three edge functions are non-negative,
