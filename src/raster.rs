@@ -755,6 +755,7 @@ fn raster_small<const COUNT: bool>(target: &mut Target, edges: &SmallEdges, span
         );
         return;
     }
+    // 9 blocks: only a box 65 pixel centers wide (a triangle exactly 64 pixels across).
     for y in y_start..=y_end {
         let mut e = row;
         // A row of a triangle is one span: after covered blocks, the first empty block
