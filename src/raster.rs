@@ -492,7 +492,7 @@ fn extent(v: &[i32; 3]) -> i32 {
 /// from `lo`, moved left where the last block would pass the tile's right edge. Unaligned, so
 /// a 3-pixel triangle costs one block per row, not two.
 #[inline(always)]
-fn blocks(lo: usize, hi: usize) -> impl Iterator<Item = usize> {
+fn blocks(lo: usize, hi: usize) -> impl ExactSizeIterator<Item = usize> {
     let n = (hi + 1 - lo).div_ceil(LANES);
     let first = lo.min(TILE_SIZE.saturating_sub(n * LANES));
     (0..n).map(move |k| first + k * LANES)
@@ -559,14 +559,10 @@ impl<'a> Target<'a> {
     }
 
     /// Depth-tests the lanes `mask` of tile row `y` (absolute), block at tile column `bx`.
-    #[inline(always)]
-    fn block<const COUNT: bool>(&mut self, y: i32, bx: usize, mask: u8) {
-        self.block_mask::<COUNT>(y, bx, Mask8::from_bits(mask));
-    }
-
-    /// [`Target::block`] with the lanes as a vector mask. Every path computes a pixel's depth
-    /// with this one formula, `depth_row(y) + depth_x(bx)`; the small-triangle paths hoist
-    /// `depth_x` of their blocks out of the row loop (the same operations, so the same bits).
+    /// Every path computes a pixel's depth with this one formula, `depth_row(y) +
+    /// depth_x(bx)`; the small-triangle paths hoist `depth_x` of their blocks out of the row
+    /// loop, the large-triangle path `depth_row` out of the blocks (the same operations, so
+    /// the same bits).
     #[inline(always)]
     fn block_mask<const COUNT: bool>(&mut self, y: i32, bx: usize, mask: Mask8) {
         let z = self.depth_row(y) + self.depth_x(bx);
@@ -677,8 +673,19 @@ pub fn raster_triangle<const COUNT: bool>(
             continue;
         }
         let (l, h) = (l as usize - tile.x0, h as usize - tile.x0);
-        for bx in blocks(l, h) {
-            target.block::<COUNT>(y, bx, column_mask(bx, l, h));
+        // The first and the last block hold the span's ends; those between are full (the
+        // first starts at most 7 columns left of `l`, see `blocks`), so only the two ends
+        // compute a column mask.
+        let row_blocks = blocks(l, h);
+        let n = row_blocks.len();
+        let z_row = target.depth_row(y);
+        for (k, bx) in row_blocks.enumerate() {
+            let columns = if k == 0 || k + 1 == n {
+                Mask8::from_bits(column_mask(bx, l, h))
+            } else {
+                Mask8::all_true()
+            };
+            target.block_z::<COUNT>(y, bx, z_row + target.depth_x(bx), columns);
         }
     }
 }
