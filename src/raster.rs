@@ -740,26 +740,13 @@ fn raster_small<const COUNT: bool>(target: &mut Target, edges: &SmallEdges, span
         *m = Mask8::from_bits(column_mask(bx, lo, hi));
         n += 1;
     }
-    if n <= BRANCHLESS_BLOCKS {
-        branchless_rows::<COUNT, BRANCHLESS_BLOCKS>(
-            target,
-            span,
-            row,
-            &step8,
-            &step_y,
-            &columns[..n],
-        );
-        return;
-    }
     if n <= WIDE_BRANCHLESS_BLOCKS {
-        branchless_rows::<COUNT, WIDE_BRANCHLESS_BLOCKS>(
-            target,
-            span,
-            row,
-            &step8,
-            &step_y,
-            &columns[..n],
-        );
+        let rows = (row, &step8, &step_y, &columns[..n]);
+        if n <= BRANCHLESS_BLOCKS {
+            branchless_rows::<COUNT, BRANCHLESS_BLOCKS>(target, span, rows);
+        } else {
+            branchless_rows::<COUNT, WIDE_BRANCHLESS_BLOCKS>(target, span, rows);
+        }
         return;
     }
     // 9 blocks: only a box 65 pixel centers wide (a triangle exactly 64 pixels across).
@@ -783,17 +770,15 @@ fn raster_small<const COUNT: bool>(target: &mut Target, edges: &SmallEdges, span
 }
 
 /// The narrow case of [`raster_small`]: every block of every row, unconditionally (as in its
-/// one-block case), for `columns.len() <= B` blocks per row; each block's depth is
-/// `depth_row(y) + depth_x(bx)`, with `depth_x` of the `B` first blocks hoisted out of the rows
-/// (the same operations as the other paths, so the same bits).
+/// one-block case), for `columns.len() <= B` blocks per row (`row`: the edges at the first
+/// block of the first row, stepped by `step8` per block and `step_y` per row). Each block's
+/// depth is `depth_row(y) + depth_x(bx)`, with `depth_x` of the `B` first blocks hoisted out
+/// of the rows (the same operations as the other paths, so the same bits).
 #[inline(always)]
 fn branchless_rows<const COUNT: bool, const B: usize>(
     target: &mut Target,
     span: &SmallSpan,
-    mut row: EdgeBlock,
-    step8: &[wide::i32x8; 3],
-    step_y: &[wide::i32x8; 3],
-    columns: &[Mask8],
+    (mut row, step8, step_y, columns): (EdgeBlock, &[wide::i32x8; 3], &[wide::i32x8; 3], &[Mask8]),
 ) {
     let (first, y_start, y_end) = (span.first, span.y_start, span.y_end);
     let z_x: [F32x8; B] = std::array::from_fn(|k| target.depth_x(first + k * LANES));
