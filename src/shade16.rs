@@ -14,9 +14,9 @@
 //! What differs from the 8-lane kernel, by rounding only:
 //! - `1/sqrt` starts from `vrsqrt14ps` (14 bits, against about 12) and takes the same Newton
 //!   step: relative error about 1e-8 before rounding.
-//! - Blinn's `1/sqrt(2 + 2 l.v)` is the refined `vrsqrt14ps` above, like every `1/sqrt`,
-//!   for every shininess; the 8-lane kernel raises `(n.h)^2` (a refined `rcpps`) to half an
-//!   even integer shininess instead.
+//! - For an even integer shininess both kernels raise `(n.h)^2` to half of it, by a refined
+//!   reciprocal (`vrcp14ps` here, `rcpps` there); for an odd one Blinn's `1/sqrt(2 + 2 l.v)`
+//!   is the refined `vrsqrt14ps` above.
 //! - The attenuation `1/(a + b d + c d^2)` is `vrcp14ps` alone, where the 8-lane kernel
 //!   refines `rcpps` with a Newton step (`F32x8::recip`): relative error below 2^-14, so a
 //!   light's term is off by at most 6.1e-5 of full scale and ten lights stay within a sixth
@@ -229,6 +229,15 @@ mod imp {
         _mm512_fnmadd_ps(u, y, _mm512_mul_ps(y, splat(1.5)))
     }
 
+    /// `1/x`: the 14-bit estimate and one Newton step, `r' = r + r (1 - x r)` (as
+    /// `F32x8::recip`).
+    #[target_feature(enable = "avx512f")]
+    #[inline]
+    fn recip(x: __m512) -> __m512 {
+        let r = _mm512_rcp14_ps(x);
+        _mm512_fmadd_ps(_mm512_fnmadd_ps(x, r, splat(1.0)), r, r)
+    }
+
     /// `v / |v|`, zero for a zero vector (as `Vec3x8::normalize_or_zero`).
     #[target_feature(enable = "avx512f")]
     #[inline]
@@ -284,7 +293,12 @@ mod imp {
     /// One light's `n.l`, specular base and attenuation at the surface points.
     #[target_feature(enable = "avx512f")]
     #[inline]
-    fn light_terms(one: &OneSide, light: &PlainLight, at: &Surface) -> (__m512, __m512, __m512) {
+    fn light_terms(
+        one: &OneSide,
+        light: &PlainLight,
+        at: &Surface,
+        squared: bool,
+    ) -> (__m512, __m512, __m512) {
         let Surface { p, n, v, n_dot_v } = *at;
         let mut gain = splat(1.0);
         let (n_dot_l, l_dot_v);
@@ -305,11 +319,18 @@ mod imp {
             l_dot_v = dot(l, v);
         }
         let base = if one.blinn {
-            let len2 = _mm512_fmadd_ps(l_dot_v, splat(2.0), splat(2.0));
-            _mm512_mul_ps(
-                _mm512_add_ps(n_dot_l, n_dot_v),
-                rsqrt(_mm512_max_ps(len2, splat(1e-12))),
-            )
+            let len2 = _mm512_max_ps(
+                _mm512_fmadd_ps(l_dot_v, splat(2.0), splat(2.0)),
+                splat(1e-12),
+            );
+            let num = _mm512_add_ps(n_dot_l, n_dot_v);
+            if squared {
+                // `(n.h)^2 = num^2 / |l + v|^2`, zero where `n.h < 0`, as the 8 lanes.
+                let num = _mm512_max_ps(num, splat(0.0));
+                _mm512_mul_ps(_mm512_mul_ps(num, num), recip(len2))
+            } else {
+                _mm512_mul_ps(num, rsqrt(len2))
+            }
         } else {
             _mm512_fmsub_ps(_mm512_add_ps(n_dot_l, n_dot_l), n_dot_v, l_dot_v)
         };
@@ -346,14 +367,14 @@ mod imp {
         one: &OneSide,
         lights: &[PlainLight; 4],
         products: &[LightProducts; 4],
-        (n_pow, floor): (u32, f32),
+        (n_pow, floor, squared): (u32, f32, bool),
         at: &Surface,
         color: &mut V3,
     ) {
-        let t0 = light_terms(one, &lights[0], at);
-        let t1 = light_terms(one, &lights[1], at);
-        let t2 = light_terms(one, &lights[2], at);
-        let t3 = light_terms(one, &lights[3], at);
+        let t0 = light_terms(one, &lights[0], at, squared);
+        let t1 = light_terms(one, &lights[1], at, squared);
+        let t2 = light_terms(one, &lights[2], at, squared);
+        let t3 = light_terms(one, &lights[3], at, squared);
         let mut base = [t0.1, t1.1, t2.1, t3.1];
         power_each(n_pow, floor, &mut base);
         accumulate(one, &products[0], (t0.0, base[0], t0.2), color);
@@ -369,11 +390,11 @@ mod imp {
         one: &OneSide,
         light: &PlainLight,
         pr: &LightProducts,
-        (n_pow, floor): (u32, f32),
+        (n_pow, floor, squared): (u32, f32, bool),
         at: &Surface,
         color: &mut V3,
     ) {
-        let t = light_terms(one, light, at);
+        let t = light_terms(one, light, at, squared);
         let mut base = [t.1];
         power_each(n_pow, floor, &mut base);
         accumulate(one, pr, (t.0, base[0], t.2), color);
@@ -391,7 +412,9 @@ mod imp {
         let Some(terms) = one.sides.get(side) else {
             return [[0; LANES]; 2];
         };
-        let power = (terms.power.integer().unwrap_or(0), terms.power.floor());
+        // Blinn with an even shininess `s`: `((n.h)^2)^(s/2)`, as the 8 lanes.
+        let (power, squared) = terms.half_power.map_or((terms.power, false), |h| (h, true));
+        let power = (power.integer().unwrap_or(0), power.floor(), squared);
         let p = join3(a.a, b.a);
         let n = normalize_or_zero(join3(a.b, b.b));
         let n = if terms.flip {

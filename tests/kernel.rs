@@ -407,6 +407,18 @@ fn even_shininess_blinn_matches_the_reference_over_all_normals() {
             lanes_within_one(&simd, &scalar, &format!("shininess {shininess}: "))
                 .unwrap_or_else(|e| panic!("{e}"));
         }
+        // The same points in pairs of segments: the 16-lane kernel where the CPU has AVX-512.
+        for (p, n) in points.chunks(2 * LANES).zip(normals.chunks(2 * LANES)) {
+            let (pa, pb) = p.split_at(LANES);
+            let (na, nb) = n.split_at(LANES);
+            let (a, b) = (segment(pa, na, [0; LANES]), segment(pb, nb, [0; LANES]));
+            let simd = ctx.shade_pair(Kernel::Simd, &a, &b);
+            for (simd, seg) in simd.iter().zip([&a, &b]) {
+                let scalar = ctx.shade_segment(Kernel::Scalar, seg);
+                lanes_within_one(simd, &scalar, &format!("16 lanes, shininess {shininess}: "))
+                    .unwrap_or_else(|e| panic!("{e}"));
+            }
+        }
     }
     assert!(negative_lit > 0 && bright > 0, "{negative_lit} {bright}");
 }
