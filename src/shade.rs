@@ -373,9 +373,9 @@ pub(crate) struct SideTerms {
     pub(crate) flip: bool,
     /// The specular power, planned for the side's shininess.
     pub(crate) power: Power,
-    /// Under Blinn, for an even integer shininess `s`, the power `s / 2`: the 8-lane one-side
-    /// kernel's term is then `((n.h)^2)^(s/2)`, with `(n.h)^2` by a reciprocal, not a square
-    /// root.
+    /// Under Blinn, for an even integer shininess `s`, the power `s / 2`: the one-side
+    /// kernels' term (8 and 16 lanes) is then `((n.h)^2)^(s/2)`, with `(n.h)^2` by a
+    /// reciprocal, not a square root.
     pub(crate) half_power: Option<Power>,
 }
 
