@@ -379,6 +379,15 @@ pub(crate) struct SideTerms {
     pub(crate) half_power: Option<Power>,
 }
 
+impl SideTerms {
+    /// The power the one-side kernels raise their specular base to, and whether that base is
+    /// `(n.h)^2` (`half_power`) rather than `n.h` or `r.v`.
+    #[inline(always)]
+    pub(crate) fn specular_power(&self) -> (Power, bool) {
+        self.half_power.map_or((self.power, false), |h| (h, true))
+    }
+}
+
 /// The kernel for the common case, 8 lanes that see the same side of the same object under
 /// lights without spots: everything that depends only on the side or the light is a scalar
 /// folded in advance, so that per light the lanes compute just
@@ -556,7 +565,7 @@ impl OneSide {
         // `Lighting8::shade`: the chains of different lights are independent and overlap, and
         // a fixed group size lets the compiler keep each phase's values in registers.
         let at = Surface { p, n, v, n_dot_v };
-        let (power, squared) = terms.half_power.map_or((terms.power, false), |h| (h, true));
+        let (power, squared) = terms.specular_power();
         let mut lights = self.lights.as_slice();
         let mut products = products;
         while lights.len() >= LIGHT_GROUP {

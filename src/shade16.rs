@@ -413,7 +413,7 @@ mod imp {
             return [[0; LANES]; 2];
         };
         // Blinn with an even shininess `s`: `((n.h)^2)^(s/2)`, as the 8 lanes.
-        let (power, squared) = terms.half_power.map_or((terms.power, false), |h| (h, true));
+        let (power, squared) = terms.specular_power();
         let power = (power.integer().unwrap_or(0), power.floor(), squared);
         let p = join3(a.a, b.a);
         let n = normalize_or_zero(join3(a.b, b.b));
