@@ -851,10 +851,10 @@ impl SurfaceSource<'_> {
     }
 }
 
-/// Entries of a [`PlaneCache`] (a power of two): 1024 planes (96 KiB, in L2) hold the
-/// triangles of several tile rows, so that a small triangle spanning two or three rows is set
-/// up once; against 64 entries this cut the 1M-triangle frame's resolve + shade by 17%
-/// (BENCHMARKS.md).
+/// Entries of a [`PlaneCache`] (a power of two): 1024 planes (128 KiB, in L2; per-pixel
+/// shading touches the first line of each) hold the triangles of several tile rows, so that
+/// a small triangle spanning two or three rows is set up once; against 64 entries this cut
+/// the 1M-triangle frame's resolve + shade by 17% (BENCHMARKS.md).
 const CACHE_ENTRIES: usize = 1024;
 
 /// The attribute planes of recently resolved triangles, direct-mapped by triangle id, so that
@@ -894,7 +894,15 @@ impl PlaneCache {
         let slot = id as usize & (CACHE_ENTRIES - 1);
         if self.ids[slot] != id {
             let (chunk, tri) = triangle(src.chunks, id)?;
-            self.planes[slot] = src.shade_tri(chunk, tri);
+            let t = src.shade_tri(chunk, tri);
+            let entry = &mut self.planes[slot];
+            if src.rays.is_some() {
+                // Without the first attribute's planes (per-pixel shading), only the first
+                // line is written: `a` keeps whatever it held, and nothing reads it.
+                (entry.b, entry.origin, entry.side) = (t.b, t.origin, t.side);
+            } else {
+                *entry = t;
+            }
             self.ids[slot] = id;
         }
         Some(&self.planes[slot])

@@ -769,19 +769,26 @@ impl VertexSource<'_> {
 /// the origin, `[1]` their `d/dx`, `[2]` their `d/dy`. So the planes are set up with four-lane
 /// vector arithmetic (the same operations per lane as one plane at a time, so the same bits),
 /// and the resolve broadcasts any one coefficient from memory.
+///
+/// What per-pixel shading reads (`b`, `origin`, `side`) is the first 64-byte line; `a`
+/// (Gouraud colors) is the second.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
 pub struct ShadeTri {
     /// Planes of the second attribute divided by `w` (`b.xyz / w`) and, in lane 3, of `1/w`.
     pub b: [Vec4; 3],
-    /// Planes of the first attribute divided by `w` (`a.xyz / w`, lane 3 zero); all zero
-    /// when it was not set up.
-    pub a: [Vec4; 3],
     /// Screen position of vertex 0 in pixels: the origin of the planes.
     pub origin: Vec2,
     /// The triangle's side id ([`RasterTri::side`]), kept here so that the resolve of a
     /// cached triangle needs nothing else.
     pub side: u32,
+    /// Planes of the first attribute divided by `w` (`a.xyz / w`, lane 3 zero); all zero
+    /// when it was not set up (and, in a plane cache serving per-pixel shading, left as it
+    /// was: nothing reads it there).
+    pub a: [Vec4; 3],
 }
+
+const _: () = assert!(std::mem::offset_of!(ShadeTri, a) == 64 && size_of::<ShadeTri>() == 128);
 
 /// The planes of four values per vertex at once (see [`plane`]).
 #[inline(always)]
