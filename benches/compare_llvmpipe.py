@@ -2,6 +2,7 @@
 """specula against Mesa's llvmpipe on the same scene files, interleaved in one sitting.
 
     python3 benches/compare_llvmpipe.py --harness /tmp/mesa-anchor [--frames 10] [--rounds 3]
+        [--scenes perf_1m ...] [--threads 2 ...]
 
 The harness is a copy of shared/anchors/mesa with its setup.sh run (see its README). For each
 scene and thread count, llvmpipe (render.py --mode glsl, LP_NUM_THREADS=N) and specula
@@ -9,7 +10,9 @@ scene and thread count, llvmpipe (render.py --mode glsl, LP_NUM_THREADS=N) and s
 from the loaded scene to the finished framebuffer after one warm-up frame, excluding file
 loading, mesh generation, upload/read-back and PNG encoding. Prints one JSON line per
 measurement and a Markdown table of the medians over rounds and their ratio, and of the best
-round on each side (the least disturbed by other work on a shared machine) and its ratio.
+round on each side (the least disturbed by other work on a shared machine) and its ratio,
+and the median of the rounds' own ratios (each round's llvmpipe and specula runs are
+neighbours in time, so a slow stretch that takes both cancels out of their ratio).
 """
 import argparse
 import json
@@ -36,12 +39,14 @@ def main():
     ap.add_argument("--frames", type=int, default=10)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--specula", default=os.path.join(ROOT, "target/release/specula"))
+    ap.add_argument("--scenes", nargs="+", choices=SCENES, default=SCENES)
+    ap.add_argument("--threads", nargs="+", type=int, choices=(1, 2), default=(1, 2))
     args = ap.parse_args()
     py = os.path.join(args.harness, ".venv/bin/python")
     rows = []
-    for scene in SCENES:
+    for scene in args.scenes:
         path = os.path.join(args.harness, "scenes", f"{scene}.toml")
-        for threads in (1, 2):
+        for threads in args.threads:
             lp, sp = [], []
             for _ in range(args.rounds):
                 env = dict(os.environ, LP_NUM_THREADS=str(threads))
@@ -53,12 +58,15 @@ def main():
                          "--frames", str(args.frames), "--json"])
                 print(json.dumps({"scene": scene, **b}), flush=True)
                 sp.append(b["ms_per_frame_median"])
-            rows.append((scene, threads, statistics.median(lp), statistics.median(sp), min(lp), min(sp)))
-    print("\n| scene | threads | llvmpipe ms | specula ms | speedup | best round, llvmpipe | specula | speedup |")
-    print("|---|---|---|---|---|---|---|---|")
-    for scene, threads, lp, sp, lp_best, sp_best in rows:
+            paired = statistics.median(a / b for a, b in zip(lp, sp))
+            rows.append((scene, threads, statistics.median(lp), statistics.median(sp), min(lp),
+                         min(sp), paired))
+    print("\n| scene | threads | llvmpipe ms | specula ms | speedup | best round, llvmpipe | specula "
+          "| speedup | median of the rounds' speedups |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for scene, threads, lp, sp, lp_best, sp_best, paired in rows:
         print(f"| {scene} | {threads} | {lp:.1f} | {sp:.1f} | {lp / sp:.1f}x "
-              f"| {lp_best:.1f} | {sp_best:.1f} | {lp_best / sp_best:.1f}x |")
+              f"| {lp_best:.1f} | {sp_best:.1f} | {lp_best / sp_best:.1f}x | {paired:.1f}x |")
 
 
 if __name__ == "__main__":
