@@ -811,21 +811,42 @@ pub struct SurfaceSource<'a> {
 }
 
 impl SurfaceSource<'_> {
-    /// The attribute planes of a triangle.
+    /// The attribute planes of a triangle (`a` zero when they are not set up).
     #[inline(always)]
     #[must_use]
     pub fn shade_tri(&self, chunk: &SetupChunk, tri: &RasterTri) -> ShadeTri {
+        let mut t = ShadeTri::ZERO;
+        self.shade_tri_into(chunk, tri, &mut t);
+        t
+    }
+
+    /// [`SurfaceSource::shade_tri`] into `out`. Without the first attribute's planes
+    /// (per-pixel shading) only `out`'s first cache line is written: `a` keeps whatever it
+    /// held, and per-pixel shading never reads it.
+    #[inline(always)]
+    pub fn shade_tri_into(&self, chunk: &SetupChunk, tri: &RasterTri, out: &mut ShadeTri) {
         /// One copy per value of `with_a`, each free of tests of it.
         #[inline(always)]
-        fn planes(v: &VertexSource, chunk: &SetupChunk, tri: &RasterTri, with_a: bool) -> ShadeTri {
+        fn planes(
+            v: &VertexSource,
+            chunk: &SetupChunk,
+            tri: &RasterTri,
+            with_a: bool,
+            out: &mut ShadeTri,
+        ) {
             let [r0, r1, r2] = tri.verts;
             let at = |r| v.attributes(chunk, r, with_a);
-            ShadeTri::new(tri, [at(r0), at(r1), at(r2)], with_a)
+            let t = ShadeTri::new(tri, [at(r0), at(r1), at(r2)], with_a);
+            if with_a {
+                *out = t;
+            } else {
+                (out.b, out.origin, out.side) = (t.b, t.origin, t.side);
+            }
         }
         if self.rays.is_none() {
-            planes(&self.vertices, chunk, tri, true)
+            planes(&self.vertices, chunk, tri, true, out);
         } else {
-            planes(&self.vertices, chunk, tri, false)
+            planes(&self.vertices, chunk, tri, false, out);
         }
     }
 
@@ -894,15 +915,7 @@ impl PlaneCache {
         let slot = id as usize & (CACHE_ENTRIES - 1);
         if self.ids[slot] != id {
             let (chunk, tri) = triangle(src.chunks, id)?;
-            let t = src.shade_tri(chunk, tri);
-            let entry = &mut self.planes[slot];
-            if src.rays.is_some() {
-                // Without the first attribute's planes (per-pixel shading), only the first
-                // line is written: `a` keeps whatever it held, and nothing reads it.
-                (entry.b, entry.origin, entry.side) = (t.b, t.origin, t.side);
-            } else {
-                *entry = t;
-            }
+            src.shade_tri_into(chunk, tri, &mut self.planes[slot]);
             self.ids[slot] = id;
         }
         Some(&self.planes[slot])
