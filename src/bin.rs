@@ -93,6 +93,127 @@ pub struct TileRect {
     pub y1: u16,
 }
 
+/// A run of consecutive chunk-local triangles, `start..end`, binned into tile `tile`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Run {
+    /// The tile (`u32::MAX`: none, for the builder's closed run).
+    pub tile: u32,
+    /// First triangle.
+    pub start: u32,
+    /// One past the last triangle.
+    pub end: u32,
+}
+
+impl Run {
+    const NONE: Self = Self {
+        tile: u32::MAX,
+        start: 0,
+        end: 0,
+    };
+}
+
+/// Setup's side of binning: the tile rectangles of a chunk's triangles (chunk-local ids
+/// `0, 1, 2, ...` in push order) as runs of consecutive triangles per tile.
+///
+/// Consecutive triangles of a mesh mostly fall in the same single tile, so a chunk of 8192
+/// triangles makes a few hundred runs, and [`Bins::rebuild`] sorts those instead of every
+/// triangle (binning 1M triangles one by one took 5% of the frame). A triangle over several
+/// tiles extends the open run if that run's tile is among them, and gets a run of its own in
+/// each of the others.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct TileRuns {
+    /// Closed runs, each tile's in order of their triangles.
+    runs: Vec<Run>,
+    /// The run being extended ([`Run::NONE`] when there is none).
+    open: Run,
+    /// The id of the next triangle.
+    next: u32,
+    /// Tiles per row of the grid.
+    tiles_x: u32,
+}
+
+impl Default for TileRuns {
+    fn default() -> Self {
+        Self {
+            runs: Vec::new(),
+            open: Run::NONE,
+            next: 0,
+            tiles_x: 0,
+        }
+    }
+}
+
+impl TileRuns {
+    /// No triangle yet, for `grid`.
+    pub fn clear(&mut self, grid: &TileGrid) {
+        self.runs.clear();
+        self.open = Run::NONE;
+        self.next = 0;
+        self.tiles_x = grid.tiles_x as u32;
+    }
+
+    /// Bins the next triangle (id: the number pushed before it) into the tiles of `r`.
+    #[inline(always)]
+    pub fn push(&mut self, r: TileRect) {
+        let i = self.next;
+        self.next += 1;
+        let tile = |tx: u16, ty: u16| u32::from(ty) * self.tiles_x + u32::from(tx);
+        if r.x0 == r.x1 && r.y0 == r.y1 {
+            let t = tile(r.x0, r.y0);
+            if t != self.open.tile {
+                self.close();
+                self.open = Run {
+                    tile: t,
+                    start: i,
+                    end: i,
+                };
+            }
+            self.open.end = i + 1;
+            return;
+        }
+        let mut in_open = false;
+        for ty in r.y0..=r.y1 {
+            for tx in r.x0..=r.x1 {
+                let t = tile(tx, ty);
+                if t == self.open.tile {
+                    in_open = true;
+                } else if let Some(last) = self.runs.last_mut()
+                    && last.tile == t
+                    && last.end == i
+                {
+                    // Triangles along a tile border alternate between its two sides.
+                    last.end = i + 1;
+                } else {
+                    self.runs.push(Run {
+                        tile: t,
+                        start: i,
+                        end: i + 1,
+                    });
+                }
+            }
+        }
+        if in_open {
+            self.open.end = i + 1;
+        } else {
+            self.close();
+        }
+    }
+
+    /// Closes the open run.
+    fn close(&mut self) {
+        if self.open.tile != Run::NONE.tile {
+            self.runs.push(self.open);
+        }
+        self.open = Run::NONE;
+    }
+
+    /// Every run, the open one closed.
+    pub fn finish(&mut self) -> &[Run] {
+        self.close();
+        &self.runs
+    }
+}
+
 /// Triangle lists per tile for one setup chunk, in submission order.
 #[derive(Clone, Debug, Default)]
 pub struct Bins {
@@ -103,48 +224,25 @@ pub struct Bins {
 }
 
 impl Bins {
-    /// Bins triangles `0..rects.len()` (chunk-local indices) by their tile rectangles.
+    /// Bins the triangles of `runs` (chunk-local ids) by tile.
     #[must_use]
-    pub fn build(grid: &TileGrid, rects: &[TileRect]) -> Self {
+    pub fn build(grid: &TileGrid, runs: &[Run]) -> Self {
         let mut b = Self::default();
-        b.rebuild(grid, rects);
+        b.rebuild(grid, runs);
         b
     }
 
-    /// [`Bins::build`] in place, reusing the allocations.
-    ///
-    /// Consecutive triangles of a mesh mostly fall in the same single tile, so both passes
-    /// keep the current single tile's count (first pass) or next slot (second pass) in a
-    /// register and write it back when the tile changes: a counter in memory, incremented by
-    /// every triangle, made each increment wait for the one before (on the 1M-triangle frame
-    /// binning took 5% of the time).
-    pub fn rebuild(&mut self, grid: &TileGrid, rects: &[TileRect]) {
+    /// [`Bins::build`] in place, reusing the allocations: a counting sort of the runs by
+    /// tile (stable, so each tile keeps its runs in order), each run then written out as its
+    /// ids.
+    pub fn rebuild(&mut self, grid: &TileGrid, runs: &[Run]) {
         let counts = &mut self.offsets;
         counts.clear();
         counts.resize(grid.len() + 1, 0);
-        let single = |r: &TileRect| {
-            (r.x0 == r.x1 && r.y0 == r.y1)
-                .then(|| usize::from(r.y0) * grid.tiles_x + usize::from(r.x0))
-        };
-        // Pass 1: counts, shifted by one (`counts[t + 1]` for tile `t`).
-        let (mut tile, mut run) = (0, 0);
-        for r in rects {
-            if let Some(t) = single(r) {
-                if t != tile {
-                    counts[tile + 1] += run;
-                    (tile, run) = (t, 0);
-                }
-                run += 1;
-                continue;
-            }
-            for ty in r.y0..=r.y1 {
-                let row = usize::from(ty) * grid.tiles_x;
-                for tx in r.x0..=r.x1 {
-                    counts[row + usize::from(tx) + 1] += 1;
-                }
-            }
+        // Counts, shifted by one (`counts[t + 1]` for tile `t`).
+        for r in runs {
+            counts[r.tile as usize + 1] += r.end - r.start;
         }
-        counts[tile + 1] += run;
         for t in 1..counts.len() {
             counts[t] += counts[t - 1];
         }
@@ -154,29 +252,13 @@ impl Bins {
         let items = &mut self.items;
         items.clear();
         items.resize(counts[grid.len()] as usize, 0);
-        // Pass 2: each triangle into its tiles' next slots, `fill[t]`.
-        let (mut tile, mut slot) = (0, fill[0]);
-        for (i, r) in rects.iter().enumerate() {
-            if let Some(t) = single(r) {
-                if t != tile {
-                    fill[tile] = slot;
-                    (tile, slot) = (t, fill[t]);
-                }
-                items[slot as usize] = i as u32;
-                slot += 1;
-                continue;
+        for r in runs {
+            let slot = &mut fill[r.tile as usize];
+            let (from, n) = (*slot as usize, (r.end - r.start) as usize);
+            for (item, id) in items[from..from + n].iter_mut().zip(r.start..) {
+                *item = id;
             }
-            // The current tile's slot goes back to memory first: this triangle may be in it.
-            fill[tile] = slot;
-            for ty in r.y0..=r.y1 {
-                let row = usize::from(ty) * grid.tiles_x;
-                for tx in r.x0..=r.x1 {
-                    let slot = &mut fill[row + usize::from(tx)];
-                    items[*slot as usize] = i as u32;
-                    *slot += 1;
-                }
-            }
-            slot = fill[tile];
+            *slot += r.end - r.start;
         }
     }
 
@@ -216,6 +298,22 @@ mod tests {
     use super::*;
 
     const T: usize = TILE_SIZE;
+
+    /// The runs of triangles `0..rects.len()` with those tile rectangles, as setup builds
+    /// them.
+    fn runs_of(g: &TileGrid, rects: &[TileRect]) -> Vec<Run> {
+        let mut runs = TileRuns::default();
+        runs.clear(g);
+        for &r in rects {
+            runs.push(r);
+        }
+        runs.finish().to_vec()
+    }
+
+    /// The bins of triangles `0..rects.len()` with those tile rectangles.
+    fn build(g: &TileGrid, rects: &[TileRect]) -> Bins {
+        Bins::build(g, &runs_of(g, rects))
+    }
 
     #[test]
     fn grid_covers_partial_tiles() {
@@ -267,7 +365,7 @@ mod tests {
             }
             rects.push(current);
         }
-        let b = Bins::build(&g, &rects);
+        let b = build(&g, &rects);
         let mut total = 0;
         for t in 0..g.len() {
             let (x, y) = ((t % g.tiles_x) as u16, (t / g.tiles_x) as u16);
@@ -282,6 +380,60 @@ mod tests {
         }
         assert_eq!(b.len(), total);
         assert!(total > rects.len(), "some triangles span several tiles");
+        let runs = runs_of(&g, &rects);
+        assert!(runs.len() < total, "{} runs", runs.len());
+        assert!(runs.iter().all(|r| r.start < r.end), "{runs:?}");
+    }
+
+    /// A mesh's triangles in one tile make one run, even with triangles over a tile border
+    /// among them; triangles along the border make one run on each side of it.
+    #[test]
+    fn runs_follow_a_mesh() {
+        let g = TileGrid::new(2 * T, T);
+        let t = |v: usize| v as i32;
+        let inside = g.tiles_of([0, 0, 10, 10]);
+        let border = g.tiles_of([t(T - 2), 0, t(T + 2), 10]);
+        // 100 triangles in tile 0, every tenth over the border.
+        let rects: Vec<_> = (0..100)
+            .map(|i| if i % 10 == 9 { border } else { inside })
+            .collect();
+        let runs = runs_of(&g, &rects);
+        assert_eq!(runs.len(), 11, "{runs:?}");
+        assert_eq!(
+            runs.last(),
+            Some(&Run {
+                tile: 0,
+                start: 0,
+                end: 100
+            })
+        );
+        // Then 50 along the border, and 50 in tile 0 again.
+        let rects: Vec<_> = (0..150)
+            .map(|i| {
+                if (100..150).contains(&i) {
+                    border
+                } else {
+                    inside
+                }
+            })
+            .collect();
+        let runs = runs_of(&g, &rects);
+        let (from, to) = (
+            Run {
+                tile: 0,
+                start: 0,
+                end: 150,
+            },
+            Run {
+                tile: 1,
+                start: 100,
+                end: 150,
+            },
+        );
+        assert_eq!(runs, [to, from]);
+        let b = build(&g, &rects);
+        assert_eq!(b.tile(0), (0..150).collect::<Vec<_>>());
+        assert_eq!(b.tile(1), (100..150).collect::<Vec<_>>());
     }
 
     #[test]
@@ -293,12 +445,24 @@ mod tests {
             g.tiles_of([t(T + 6), t(T + 6), t(T + 16), t(T + 16)]), // tile 3
             g.tiles_of([0, 0, t(2 * T - 1), t(2 * T - 1)]), // all
         ];
-        let b = Bins::build(&g, &rects);
+        let b = build(&g, &rects);
         assert_eq!(b.tile(0), &[0, 2]);
         assert_eq!(b.tile(1), &[0, 2]);
         assert_eq!(b.tile(2), &[2]);
         assert_eq!(b.tile(3), &[1, 2]);
         assert_eq!(b.len(), 7);
         assert!(b.tile(99).is_empty());
+        let run = |tile, start, end| Run { tile, start, end };
+        assert_eq!(
+            runs_of(&g, &rects),
+            [
+                run(0, 0, 1),
+                run(1, 0, 1),
+                run(0, 2, 3),
+                run(1, 2, 3),
+                run(2, 2, 3),
+                run(3, 1, 3)
+            ]
+        );
     }
 }

@@ -21,7 +21,7 @@ use std::ops::Range;
 
 use glam::{Vec2, Vec3, Vec4};
 
-use crate::bin::{Bins, TileGrid, TileRect};
+use crate::bin::{Bins, TileGrid, TileRuns};
 use crate::camera::Viewport;
 use crate::clip::{ClipVertex, GuardBand, clip_triangle};
 use crate::fixed::{FIXED_HALF, FIXED_ONE, Fixed};
@@ -184,8 +184,8 @@ pub struct SetupChunk {
     pub bins: Bins,
     /// What happened.
     pub stats: SetupStats,
-    /// Scratch: the tile rectangle of each triangle, kept for the next frame.
-    rects: Vec<TileRect>,
+    /// Scratch: the triangles' tiles as runs, kept for the next frame.
+    rects: TileRuns,
 }
 
 /// A triangle as setup receives it.
@@ -255,7 +255,7 @@ pub fn setup_chunk_into(
     out.extra.clear();
     let mut stats = SetupStats::default();
     let mut rects = std::mem::take(&mut out.rects);
-    rects.clear();
+    rects.clear(&ctx.grid);
     let vx = src.vertices;
     // The outcodes and screen positions cut to one length, so that a vertex whose outcode was
     // read needs no second bounds check (they have one length anyway: a vertex each).
@@ -316,7 +316,7 @@ pub fn setup_chunk_into(
         start += n;
     }
     out.stats = stats;
-    out.bins.rebuild(&ctx.grid, &rects);
+    out.bins.rebuild(&ctx.grid, rects.finish());
     out.rects = rects;
 }
 
@@ -389,7 +389,7 @@ impl Setup8 {
         k: usize,
         stats: &mut SetupStats,
         raster: &mut Vec<RasterTri>,
-        rects: &mut Vec<TileRect>,
+        rects: &mut TileRuns,
         grid: &TileGrid,
     ) {
         let bit = 1u8 << k;
@@ -583,7 +583,7 @@ fn clip_and_setup(
     union: u8,
     stats: &mut SetupStats,
     out: &mut SetupChunk,
-    rects: &mut Vec<TileRect>,
+    rects: &mut TileRuns,
 ) {
     let vx = src.vertices;
     stats.clipped += 1;
@@ -674,7 +674,7 @@ fn setup_one(
     tri: &InputTriangle,
     stats: &mut SetupStats,
     raster: &mut Vec<RasterTri>,
-    rects: &mut Vec<TileRect>,
+    rects: &mut TileRuns,
 ) {
     let (x, y) = (map3(*s, |q| q.x.raw()), map3(*s, |q| q.y.raw()));
     let d1 = (i64::from(x[1] - x[0]), i64::from(y[1] - y[0]));
@@ -1017,7 +1017,9 @@ mod tests {
                 }
                 let set = setup8(&ctx, &batch);
                 let (mut want, mut got) = (Vec::new(), Vec::new());
-                let (mut want_rects, mut got_rects) = (Vec::new(), Vec::new());
+                let (mut want_rects, mut got_rects) = (TileRuns::default(), TileRuns::default());
+                want_rects.clear(&grid);
+                got_rects.clear(&grid);
                 let (mut want_stats, mut got_stats) =
                     (SetupStats::default(), SetupStats::default());
                 for (k, s) in screens.iter().enumerate() {
