@@ -5,7 +5,8 @@
 //! overlaps, in the order triangles were submitted, so that a tile sees its triangles in
 //! drawing order (the depth test's tie rule depends on it). Bins are built per setup chunk
 //! as compressed rows (a counting sort: offsets + items), so binning allocates two vectors per
-//! chunk rather than one per tile.
+//! chunk rather than one per tile; setup hands them over as runs of consecutive triangles per
+//! tile ([`TileRuns`]), so the sort moves runs, not triangles.
 //!
 //! Tile size: 128 x 128, chosen by measurement (BENCHMARKS.md, "Tile size"): against 64 and
 //! 32 it cut the rasterization time of the 1M-triangle frame by 14% and 29% (fewer triangles
