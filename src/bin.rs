@@ -83,6 +83,7 @@ impl TileGrid {
 
 /// An inclusive rectangle of tiles.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(C, align(8))]
 pub struct TileRect {
     /// First tile column.
     pub x0: u16,
@@ -113,6 +114,14 @@ impl Run {
     };
 }
 
+/// A rectangle of no tile (`x0 > x1`).
+const NO_RECT: TileRect = TileRect {
+    x0: 1,
+    y0: 0,
+    x1: 0,
+    y1: 0,
+};
+
 /// Setup's side of binning: the tile rectangles of a chunk's triangles (chunk-local ids
 /// `0, 1, 2, ...` in push order) as runs of consecutive triangles per tile.
 ///
@@ -127,6 +136,9 @@ pub struct TileRuns {
     runs: Vec<Run>,
     /// The run being extended ([`Run::NONE`] when there is none).
     open: Run,
+    /// The rectangle of a triangle in the open run's tile alone (an empty one when there is
+    /// no open run): most triangles have it, and one comparison extends the run.
+    open_rect: TileRect,
     /// The id of the next triangle.
     next: u32,
     /// Tiles per row of the grid.
@@ -138,6 +150,7 @@ impl Default for TileRuns {
         Self {
             runs: Vec::new(),
             open: Run::NONE,
+            open_rect: NO_RECT,
             next: 0,
             tiles_x: 0,
         }
@@ -149,6 +162,7 @@ impl TileRuns {
     pub fn clear(&mut self, grid: &TileGrid) {
         self.runs.clear();
         self.open = Run::NONE;
+        self.open_rect = NO_RECT;
         self.next = 0;
         self.tiles_x = grid.tiles_x as u32;
     }
@@ -158,18 +172,20 @@ impl TileRuns {
     pub fn push(&mut self, r: TileRect) {
         let i = self.next;
         self.next += 1;
-        let tile = |tx: u16, ty: u16| u32::from(ty) * self.tiles_x + u32::from(tx);
-        if r.x0 == r.x1 && r.y0 == r.y1 {
-            let t = tile(r.x0, r.y0);
-            if t != self.open.tile {
-                self.close();
-                self.open = Run {
-                    tile: t,
-                    start: i,
-                    end: i,
-                };
-            }
+        if r == self.open_rect {
             self.open.end = i + 1;
+            return;
+        }
+        let tiles_x = self.tiles_x;
+        let tile = |tx: u16, ty: u16| u32::from(ty) * tiles_x + u32::from(tx);
+        if r.x0 == r.x1 && r.y0 == r.y1 {
+            self.close();
+            self.open = Run {
+                tile: tile(r.x0, r.y0),
+                start: i,
+                end: i + 1,
+            };
+            self.open_rect = r;
             return;
         }
         let mut in_open = false;
@@ -206,6 +222,7 @@ impl TileRuns {
             self.runs.push(self.open);
         }
         self.open = Run::NONE;
+        self.open_rect = NO_RECT;
     }
 
     /// Every run, the open one closed.
