@@ -82,6 +82,8 @@ impl TileGrid {
 }
 
 /// An inclusive rectangle of tiles.
+///
+/// Aligned to its 8 bytes, so that [`TileRuns::push`] compares two in one 8-byte comparison.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(C, align(8))]
 pub struct TileRect {
@@ -301,6 +303,8 @@ impl Bins {
         self.items.is_empty()
     }
 }
+
+const _: () = assert!(size_of::<TileRect>() == 8);
 
 const _: () = assert!(
     TILE_SIZE.is_multiple_of(8),
