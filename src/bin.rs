@@ -161,6 +161,14 @@ impl Default for TileRuns {
 
 impl TileRuns {
     /// No triangle yet, for `grid`.
+    #[must_use]
+    pub fn new(grid: &TileGrid) -> Self {
+        let mut runs = Self::default();
+        runs.clear(grid);
+        runs
+    }
+
+    /// No triangle yet, for `grid` (keeping the allocation).
     pub fn clear(&mut self, grid: &TileGrid) {
         self.runs.clear();
         self.open = Run::NONE;
@@ -324,8 +332,7 @@ mod tests {
     /// The runs of triangles `0..rects.len()` with those tile rectangles, as setup builds
     /// them.
     fn runs_of(g: &TileGrid, rects: &[TileRect]) -> Vec<Run> {
-        let mut runs = TileRuns::default();
-        runs.clear(g);
+        let mut runs = TileRuns::new(g);
         for &r in rects {
             runs.push(r);
         }

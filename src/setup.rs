@@ -185,7 +185,7 @@ pub struct SetupChunk {
     /// What happened.
     pub stats: SetupStats,
     /// Scratch: the triangles' tiles as runs, kept for the next frame.
-    rects: TileRuns,
+    runs: TileRuns,
 }
 
 /// A triangle as setup receives it.
@@ -254,8 +254,8 @@ pub fn setup_chunk_into(
     out.raster.clear();
     out.extra.clear();
     let mut stats = SetupStats::default();
-    let mut rects = std::mem::take(&mut out.rects);
-    rects.clear(&ctx.grid);
+    let mut runs = std::mem::take(&mut out.runs);
+    runs.clear(&ctx.grid);
     let vx = src.vertices;
     // The outcodes and screen positions cut to one length, so that a vertex whose outcode was
     // read needs no second bounds check (they have one length anyway: a vertex each).
@@ -294,7 +294,7 @@ pub fn setup_chunk_into(
             if outside & bit != 0 {
                 stats.outside += 1;
             } else if inside & bit != 0 && set.small & bit != 0 {
-                set.emit(k, &mut stats, &mut out.raster, &mut rects, &ctx.grid);
+                set.emit(k, &mut stats, &mut out.raster, &mut runs, &ctx.grid);
             } else if inside & bit != 0 {
                 let tri = &batch.input(k);
                 let [i0, i1, i2] = map3(tri.verts, |i| i as usize);
@@ -306,18 +306,18 @@ pub fn setup_chunk_into(
                     tri,
                     &mut stats,
                     &mut out.raster,
-                    &mut rects,
+                    &mut runs,
                 );
             } else {
                 let tri = &batch.input(k);
-                clip_and_setup(ctx, src, tri, union, &mut stats, out, &mut rects);
+                clip_and_setup(ctx, src, tri, union, &mut stats, out, &mut runs);
             }
         }
         start += n;
     }
     out.stats = stats;
-    out.bins.rebuild(&ctx.grid, rects.finish());
-    out.rects = rects;
+    out.bins.rebuild(&ctx.grid, runs.finish());
+    out.runs = runs;
 }
 
 /// Triangles set up together.
@@ -389,7 +389,7 @@ impl Setup8 {
         k: usize,
         stats: &mut SetupStats,
         raster: &mut Vec<RasterTri>,
-        rects: &mut TileRuns,
+        runs: &mut TileRuns,
         grid: &TileGrid,
     ) {
         let bit = 1u8 << k;
@@ -414,7 +414,7 @@ impl Setup8 {
         // The box is read before the copy: pushing first and boxing the copy cost 9 M
         // instructions more per 1M-triangle frame (`benches/frame_instructions.py`).
         let tri = &self.tris[k];
-        rects.push(grid.tiles_of(tri.bbox.map(i32::from)));
+        runs.push(grid.tiles_of(tri.bbox.map(i32::from)));
         raster.push(*tri);
     }
 }
@@ -583,7 +583,7 @@ fn clip_and_setup(
     union: u8,
     stats: &mut SetupStats,
     out: &mut SetupChunk,
-    rects: &mut TileRuns,
+    runs: &mut TileRuns,
 ) {
     let vx = src.vertices;
     stats.clipped += 1;
@@ -633,7 +633,7 @@ fn clip_and_setup(
             tri,
             stats,
             &mut out.raster,
-            rects,
+            runs,
         );
     }
 }
@@ -674,7 +674,7 @@ fn setup_one(
     tri: &InputTriangle,
     stats: &mut SetupStats,
     raster: &mut Vec<RasterTri>,
-    rects: &mut TileRuns,
+    runs: &mut TileRuns,
 ) {
     let (x, y) = (map3(*s, |q| q.x.raw()), map3(*s, |q| q.y.raw()));
     let d1 = (i64::from(x[1] - x[0]), i64::from(y[1] - y[0]));
@@ -720,7 +720,7 @@ fn setup_one(
     ]);
     let z = plane(map3(v, |q| q.z), g);
     raster.push(RasterTri::set_up(xs, ys, z, bbox, verts, front, tri));
-    rects.push(ctx.grid.tiles_of(bbox));
+    runs.push(ctx.grid.tiles_of(bbox));
 }
 
 /// The data of one vertex that the attribute planes need.
@@ -1017,9 +1017,7 @@ mod tests {
                 }
                 let set = setup8(&ctx, &batch);
                 let (mut want, mut got) = (Vec::new(), Vec::new());
-                let (mut want_rects, mut got_rects) = (TileRuns::default(), TileRuns::default());
-                want_rects.clear(&grid);
-                got_rects.clear(&grid);
+                let (mut want_runs, mut got_runs) = (TileRuns::new(&grid), TileRuns::new(&grid));
                 let (mut want_stats, mut got_stats) =
                     (SetupStats::default(), SetupStats::default());
                 for (k, s) in screens.iter().enumerate() {
@@ -1031,11 +1029,11 @@ mod tests {
                         &tri,
                         &mut want_stats,
                         &mut want,
-                        &mut want_rects,
+                        &mut want_runs,
                     );
                     if set.small & (1 << k) != 0 {
                         batched_small += 1;
-                        set.emit(k, &mut got_stats, &mut got, &mut got_rects, &grid);
+                        set.emit(k, &mut got_stats, &mut got, &mut got_runs, &grid);
                     } else {
                         setup_one(
                             &ctx,
@@ -1044,12 +1042,12 @@ mod tests {
                             &tri,
                             &mut got_stats,
                             &mut got,
-                            &mut got_rects,
+                            &mut got_runs,
                         );
                     }
                 }
                 assert_eq!(got, want);
-                assert_eq!(got_rects, want_rects);
+                assert_eq!(got_runs, want_runs);
                 assert_eq!(got_stats, want_stats);
             }
         }
