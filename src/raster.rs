@@ -922,6 +922,54 @@ impl PlaneCache {
     }
 }
 
+/// How many tile rows ahead of the one being resolved [`prefetch_row_vertices`] is asked for
+/// (a row's resolve and shading take about 2 µs, several times the latency of memory).
+pub const PREFETCH_ROWS_AHEAD: usize = 3;
+
+/// From how many vertices on the vertex attributes of the triangles a tile row shows are
+/// prefetched ahead of its resolve. Below it they are still in cache when a tile is shaded
+/// and the prefetches are pure cost: 1.1% more instructions on a 10k-triangle frame, frame
+/// times 1.02x and 1.05x on the 100k- and 10k-triangle frames (51k and 5k vertices). On the
+/// 1M-triangle frame (513k vertices, 14 MB of screen positions and normals, pushed out of L3
+/// by the 64 MB of set-up triangles written after them) they cut the frame by 4%
+/// (BENCHMARKS.md, "What the twenty-third sitting changed").
+pub const PREFETCH_MIN_VERTICES: usize = 1 << 17;
+
+/// Prefetches the vertex attributes that the resolve reads (screen `1/w`, the second
+/// attribute, and the first when the resolve interpolates it) of the triangle at the first
+/// pixel of each segment of tile row `y` (`w` pixels wide), so that a tile row resolved
+/// [`PREFETCH_ROWS_AHEAD`] rows later finds them in cache (a triangle is usually seen first
+/// on one row and resolved on the next two or three too; its neighbours share most of its
+/// vertices' lines). One pixel per segment: two or eight per segment found more triangles
+/// but cost more than they saved on the 1M-triangle frame.
+///
+/// On the 1M-triangle frame a plane-cache miss waited for these reads: without them (a
+/// wrong image) the resolve and shading took 27% less time, against 2% less without the
+/// read of the set-up triangle alone.
+#[inline(always)]
+pub fn prefetch_row_vertices(src: &SurfaceSource, buf: &TileBuffers, y: usize, w: usize) {
+    let Some(row) = buf.id.get(y * TILE_SIZE..y * TILE_SIZE + w) else {
+        return;
+    };
+    let v = &src.vertices;
+    let with_a = src.rays.is_none();
+    for &id in row.iter().step_by(LANES) {
+        // The extra vertices of clipped triangles are few and in the chunk's own array.
+        if let Some((_, tri)) = triangle(src.chunks, id) {
+            for r in tri.verts {
+                let r = r as usize;
+                if let (Some(s), Some(b)) = (v.vertices.screen.get(r), v.b.get(r)) {
+                    prefetch(s);
+                    prefetch(b);
+                }
+                if with_a && let Some(a) = v.a.get(r) {
+                    prefetch(a);
+                }
+            }
+        }
+    }
+}
+
 /// Eight pixels of a tile row: which are covered, and the visible surface's attributes.
 #[derive(Clone, Copy, Debug)]
 pub struct Segment {
