@@ -926,22 +926,23 @@ impl PlaneCache {
 /// (a row's resolve and shading take about 2 µs, several times the latency of memory).
 pub const PREFETCH_ROWS_AHEAD: usize = 3;
 
-/// From how many vertices on the vertex attributes of the triangles a tile row shows are
-/// prefetched ahead of its resolve. Below it they are still in cache when a tile is shaded
-/// and the prefetches are pure cost: 1.1% more instructions on a 10k-triangle frame, frame
-/// times 1.02x and 1.05x on the 100k- and 10k-triangle frames (51k and 5k vertices). On the
-/// 1M-triangle frame (513k vertices, 14 MB of screen positions and normals, pushed out of L3
-/// by the 64 MB of set-up triangles written after them) they cut the frame by 4%
-/// (BENCHMARKS.md, "What the twenty-third sitting changed").
+/// From how many vertices of a frame on the vertex attributes of the triangles a tile row
+/// shows are prefetched ahead of its resolve. Below it they are still in cache when a tile is
+/// shaded and the prefetches are pure cost: prefetching on every frame gave the 10k-triangle
+/// frame 6% more instructions and frame times 1.05x and 1.02x on the 10k- and 100k-triangle
+/// frames (5k and 51k vertices). On the 1M-triangle frame (513k vertices: 14 MB of screen
+/// vertices and normals, pushed out of L3 by the 64 MB of set-up triangles written after
+/// them) they cut the frame by 2-5% on one thread (BENCHMARKS.md, "What the twenty-third
+/// sitting changed").
 pub const PREFETCH_MIN_VERTICES: usize = 1 << 17;
 
 /// Prefetches the vertex attributes that the resolve reads (screen `1/w`, the second
 /// attribute, and the first when the resolve interpolates it) of the triangle at the first
 /// pixel of each segment of tile row `y` (`w` pixels wide), so that a tile row resolved
-/// [`PREFETCH_ROWS_AHEAD`] rows later finds them in cache (a triangle is usually seen first
-/// on one row and resolved on the next two or three too; its neighbours share most of its
-/// vertices' lines). One pixel per segment: two or eight per segment found more triangles
-/// but cost more than they saved on the 1M-triangle frame.
+/// [`PREFETCH_ROWS_AHEAD`] rows later finds them in cache. A small triangle covers two or
+/// three rows, so one missed on a row is usually caught on the next, and its neighbours share
+/// most of its vertices' lines. One pixel per segment: two, four or eight per segment found
+/// more triangles but cost more than they saved on the 1M-triangle frame.
 ///
 /// On the 1M-triangle frame a plane-cache miss waited for these reads: without them (a
 /// wrong image) the resolve and shading took 27% less time, against 2% less without the
@@ -954,7 +955,8 @@ pub fn prefetch_row_vertices(src: &SurfaceSource, buf: &TileBuffers, y: usize, w
     let v = &src.vertices;
     let with_a = src.rays.is_none();
     for &id in row.iter().step_by(LANES) {
-        // The extra vertices of clipped triangles are few and in the chunk's own array.
+        // A clipped triangle's extra vertices (`EXTRA_VERTEX` references, in the chunk's
+        // own array) fail the bounds checks and are skipped: they are few.
         if let Some((_, tri)) = triangle(src.chunks, id) {
             for r in tri.verts {
                 let r = r as usize;
