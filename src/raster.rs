@@ -1102,11 +1102,11 @@ pub fn resolve_segment(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// A xorshift generator from `state`: each call gives a value in `0..m`.
-    fn xorshift(mut state: u64) -> impl FnMut(u32) -> i32 {
+    pub(crate) fn xorshift(mut state: u64) -> impl FnMut(u32) -> i32 {
         move |m: u32| {
             state ^= state << 13;
             state ^= state >> 7;
@@ -1338,13 +1338,7 @@ mod tests {
     /// block can evaluate, for triangles up to the block extent anywhere in a large image.
     #[test]
     fn small_edges_equal_the_i64_edges() {
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = |m: i32| {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state % m as u64) as i32
-        };
+        let mut next = crate::setup::tests::rng(0x2545_f491_4f6c_dd1d);
         for _ in 0..2000 {
             let (ox, oy) = (next(16000 * FIXED_ONE), next(16000 * FIXED_ONE));
             let x = [ox, ox + next(BLOCK_EXTENT + 1), ox + next(BLOCK_EXTENT + 1)];

@@ -288,6 +288,15 @@ pub fn setup_chunk_into(
             }
         }
         let set = setup8(ctx, &batch);
+        // Most batches of a tessellated mesh: eight small triangles, all drawn and binned.
+        let emitted = inside & set.small & !set.degenerate & !set.culled & set.covers;
+        if n == BATCH && emitted == u8::MAX {
+            stats.input += BATCH as u64;
+            stats.drawn += BATCH as u64;
+            set.emit_all(&mut out.raster, &mut runs, &ctx.grid);
+            start += n;
+            continue;
+        }
         for (k, &union) in unions.iter().enumerate().take(n) {
             stats.input += 1;
             let bit = 1u8 << k;
@@ -416,6 +425,26 @@ impl Setup8 {
         let tri = &self.tris[k];
         runs.push(grid.tiles_of(tri.bbox.map(i32::from)));
         raster.push(*tri);
+    }
+}
+
+impl Setup8 {
+    /// Emits all eight lanes, each small, drawn and covering a pixel center: what
+    /// [`Setup8::emit`] does for each in turn, with one capacity check for the eight.
+    #[inline(always)]
+    fn emit_all(&self, raster: &mut Vec<RasterTri>, runs: &mut TileRuns, grid: &TileGrid) {
+        if let Some(ahead) = raster
+            .spare_capacity_mut()
+            .get(WRITE_AHEAD..WRITE_AHEAD + BATCH)
+        {
+            for line in ahead {
+                crate::raster::prefetch_for_write(line);
+            }
+        }
+        for tri in &self.tris {
+            runs.push(grid.tiles_of(tri.bbox.map(i32::from)));
+        }
+        raster.extend_from_slice(&self.tris);
     }
 }
 
@@ -856,8 +885,15 @@ impl ShadeTri {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+
+    /// [`crate::raster::tests::xorshift`] taking its bound as an `i32`: each call gives a
+    /// value in `0..m`.
+    pub(crate) fn rng(state: u64) -> impl FnMut(i32) -> i32 {
+        let mut next = crate::raster::tests::xorshift(state);
+        move |m: i32| next(m as u32)
+    }
     use crate::fixed::MAX_COORD;
 
     /// The dwords of a set-up triangle name its fields in memory order: written out and read
@@ -960,13 +996,7 @@ mod tests {
     /// triangles at the batch's size limit (which go to the one-by-one path).
     #[test]
     fn the_batch_path_equals_the_one_triangle_path() {
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = |m: i32| {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state % m as u64) as i32
-        };
+        let mut next = rng(0x9e37_79b9_7f4a_7c15);
         let viewport = Viewport {
             width: 300,
             height: 200,
@@ -1055,5 +1085,72 @@ mod tests {
             batched_small > 3 * 400 * BATCH / 3,
             "most lanes take the batch path"
         );
+    }
+
+    /// `Setup8::emit_all`, the path of a batch whose eight lanes are all small, drawn and
+    /// binned, appends the same set-up triangles, runs and (with the caller's counts) stats as
+    /// `Setup8::emit` on each lane in turn, after earlier triangles in the same buffers: for
+    /// batches inside one tile, across tile borders, and spread over the image.
+    #[test]
+    fn emitting_a_whole_batch_equals_emitting_each_lane() {
+        let mut next = rng(0x2545_f491_4f6c_dd1d);
+        let grid = TileGrid::new(300, 200);
+        let ctx = SetupContext {
+            viewport: Viewport {
+                width: 300,
+                height: 200,
+            },
+            guard: GuardBand::for_viewport(300, 200, MAX_COORD),
+            cull: Cull::None,
+            grid,
+        };
+        let mut whole = 0;
+        for round in 0..600 {
+            // A cluster of eight triangles a few pixels across: near one point (mostly
+            // within one tile; near a border for some), or each anywhere on the image.
+            let (cx, cy) = (next(290 * 256), next(190 * 256));
+            let spread = round % 3 == 0;
+            let mut batch = Batch::default();
+            for k in 0..BATCH {
+                let (ox, oy) = if spread {
+                    (next(290 * 256), next(190 * 256))
+                } else {
+                    (cx + next(6 * 256), cy + next(6 * 256))
+                };
+                for v in 0..3 {
+                    batch.x[v][k] = ox + next(4 * 256);
+                    batch.y[v][k] = oy + next(4 * 256);
+                    batch.z[v][k] = next(1000) as f32 / 1000.0;
+                }
+                batch.set_input(
+                    k,
+                    &InputTriangle {
+                        verts: [3 * k as u32, 3 * k as u32 + 1, 3 * k as u32 + 2],
+                        face: k as u32,
+                        object: 1,
+                    },
+                );
+            }
+            let set = setup8(&ctx, &batch);
+            if set.small & !set.degenerate & !set.culled & set.covers != u8::MAX {
+                continue;
+            }
+            whole += 1;
+            // Both start from the same earlier triangle (lane 0, emitted once).
+            let (mut want, mut got) = (Vec::new(), Vec::new());
+            let (mut want_runs, mut got_runs) = (TileRuns::new(&grid), TileRuns::new(&grid));
+            let (mut want_stats, mut got_stats) = (SetupStats::default(), SetupStats::default());
+            set.emit(0, &mut want_stats, &mut want, &mut want_runs, &grid);
+            set.emit(0, &mut got_stats, &mut got, &mut got_runs, &grid);
+            for k in 0..BATCH {
+                set.emit(k, &mut want_stats, &mut want, &mut want_runs, &grid);
+            }
+            set.emit_all(&mut got, &mut got_runs, &grid);
+            got_stats.drawn += BATCH as u64;
+            assert_eq!(got, want);
+            assert_eq!(got_runs.finish(), want_runs.finish());
+            assert_eq!(got_stats, want_stats);
+        }
+        assert!(whole > 100, "{whole} whole batches");
     }
 }
