@@ -426,9 +426,7 @@ impl Setup8 {
         runs.push(grid.tiles_of(tri.bbox.map(i32::from)));
         raster.push(*tri);
     }
-}
 
-impl Setup8 {
     /// Emits all eight lanes, each small, drawn and covering a pixel center: what
     /// [`Setup8::emit`] does for each in turn, with one capacity check for the eight.
     #[inline(always)]
@@ -887,6 +885,7 @@ impl ShadeTri {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+    use crate::fixed::MAX_COORD;
 
     /// [`crate::raster::tests::xorshift`] taking its bound as an `i32`: each call gives a
     /// value in `0..m`.
@@ -894,7 +893,6 @@ pub(crate) mod tests {
         let mut next = crate::raster::tests::xorshift(state);
         move |m: i32| next(m as u32)
     }
-    use crate::fixed::MAX_COORD;
 
     /// The dwords of a set-up triangle name its fields in memory order: written out and read
     /// back, every field survives, sign bits, NaN payloads and both halves of each box pair
