@@ -1115,6 +1115,13 @@ pub(crate) mod tests {
         }
     }
 
+    /// [`xorshift`] taking its bound as an `i32` (positive): each call gives a value in
+    /// `0..m`.
+    pub(crate) fn xorshift_i32(state: u64) -> impl FnMut(i32) -> i32 {
+        let mut next = xorshift(state);
+        move |m: i32| next(m as u32)
+    }
+
     /// A counter-clockwise triangle `(x, y)` (fixed point; snapped to half pixels with
     /// `snap`, so that edges run through pixel centers, where the fill rule decides) with
     /// depth plane `z`, its box clipped to a `width` x `height` image: `None` when it has no
@@ -1338,7 +1345,7 @@ pub(crate) mod tests {
     /// block can evaluate, for triangles up to the block extent anywhere in a large image.
     #[test]
     fn small_edges_equal_the_i64_edges() {
-        let mut next = crate::setup::tests::rng(0x2545_f491_4f6c_dd1d);
+        let mut next = xorshift_i32(0x2545_f491_4f6c_dd1d);
         for _ in 0..2000 {
             let (ox, oy) = (next(16000 * FIXED_ONE), next(16000 * FIXED_ONE));
             let x = [ox, ox + next(BLOCK_EXTENT + 1), ox + next(BLOCK_EXTENT + 1)];

@@ -960,8 +960,7 @@ position = [2.0, 2.0, 3.0]
 mesh = {{ sphere = {{ radius = 1.0, slices = 400, stacks = 330 }} }}
 "#
             );
-            let scene = Scene::parse(&text, "test.toml", std::path::Path::new("."))
-                .unwrap_or_else(|e| panic!("{e}"));
+            let scene = crate::scene::tests::parse(&text).unwrap_or_else(|e| panic!("{e}"));
             let prepared = prepare(&scene, Kernel::Simd, &mut StageTimes::default());
             assert!(prepared.vertices.screen.len() >= PREFETCH_MIN_VERTICES);
             let mut buffers = TileBuffers::new(false);

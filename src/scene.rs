@@ -1144,10 +1144,11 @@ impl RawObject {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn parse(text: &str) -> Result<Scene, SceneError> {
+    /// A scene from TOML `text` (relative paths from the working directory).
+    pub(crate) fn parse(text: &str) -> Result<Scene, SceneError> {
         Scene::parse(text, "test.toml", Path::new("."))
     }
 

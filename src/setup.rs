@@ -883,16 +883,10 @@ impl ShadeTri {
 }
 
 #[cfg(test)]
-pub(crate) mod tests {
+mod tests {
     use super::*;
     use crate::fixed::MAX_COORD;
-
-    /// [`crate::raster::tests::xorshift`] taking its bound as an `i32`: each call gives a
-    /// value in `0..m`.
-    pub(crate) fn rng(state: u64) -> impl FnMut(i32) -> i32 {
-        let mut next = crate::raster::tests::xorshift(state);
-        move |m: i32| next(m as u32)
-    }
+    use crate::raster::tests::xorshift_i32;
 
     /// The dwords of a set-up triangle name its fields in memory order: written out and read
     /// back, every field survives, sign bits, NaN payloads and both halves of each box pair
@@ -994,7 +988,7 @@ pub(crate) mod tests {
     /// triangles at the batch's size limit (which go to the one-by-one path).
     #[test]
     fn the_batch_path_equals_the_one_triangle_path() {
-        let mut next = rng(0x9e37_79b9_7f4a_7c15);
+        let mut next = xorshift_i32(0x9e37_79b9_7f4a_7c15);
         let viewport = Viewport {
             width: 300,
             height: 200,
@@ -1091,7 +1085,7 @@ pub(crate) mod tests {
     /// batches inside one tile, across tile borders, and spread over the image.
     #[test]
     fn emitting_a_whole_batch_equals_emitting_each_lane() {
-        let mut next = rng(0x2545_f491_4f6c_dd1d);
+        let mut next = xorshift_i32(0x2545_f491_4f6c_dd1d);
         let grid = TileGrid::new(300, 200);
         let ctx = SetupContext {
             viewport: Viewport {

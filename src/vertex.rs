@@ -340,7 +340,6 @@ fn transform8(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::path::Path;
 
     /// The bits of everything [`transform_one`] computes (NaN compares equal to itself).
     fn bits(o: &VertexOut) -> Vec<u32> {
@@ -435,7 +434,7 @@ mod tests {
                     [[objects]]\nmesh = { sphere = { radius = 1.0, slices = 4, stacks = 2 } }\n\
                     translate = [1.0, 2.0, 3.0]\nscale = [2.0, 1.0, 1.0]\n\
                     [[objects]]\nmesh = { sphere = { radius = 1.0, slices = 4, stacks = 2 } }\n";
-        let scene = Scene::parse(text, "t", Path::new(".")).unwrap();
+        let scene = crate::scene::tests::parse(text).unwrap();
         let viewport = Viewport {
             width: 100,
             height: 100,
