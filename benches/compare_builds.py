@@ -17,11 +17,10 @@ perf_1m gave ratios of frame 0.995, vertex 1.040, setup 1.057, raster 1.068 and 
 a stage ratio within about 7% of 1 says nothing there (BENCHMARKS.md).
 """
 import argparse
-import json
 import os
 import statistics
-import subprocess
-import sys
+
+from compare_llvmpipe import run as run_json
 
 STAGES = ["vertex", "setup_bin", "raster_cpu", "shade_cpu"]
 
@@ -32,10 +31,7 @@ def run(binary, args):
            "--threads", str(args.threads), "-o", args.png]
     if args.threads == 1:
         cmd = ["taskset", "-c", "0"] + cmd
-    out = subprocess.run(cmd, capture_output=True, text=True)
-    if out.returncode != 0:
-        sys.exit(f"failed: {' '.join(cmd)}\n{out.stderr}")
-    d = json.loads(out.stdout.strip().splitlines()[-1])
+    d = run_json(cmd)
     return [d["ms_per_frame_min"]] + [d["stages_ms_median"][s] for s in STAGES]
 
 

@@ -289,8 +289,7 @@ pub fn setup_chunk_into(
         }
         let set = setup8(ctx, &batch);
         // Most batches of a tessellated mesh: eight small triangles, all drawn and binned.
-        let emitted = inside & set.small & !set.degenerate & !set.culled & set.covers;
-        if n == BATCH && emitted == u8::MAX {
+        if n == BATCH && inside & set.binned() == u8::MAX {
             stats.input += BATCH as u64;
             stats.drawn += BATCH as u64;
             set.emit_all(&mut out.raster, &mut runs, &ctx.grid);
@@ -391,6 +390,13 @@ struct Setup8 {
 }
 
 impl Setup8 {
+    /// Lanes that [`Setup8::emit`] bins: small, neither degenerate nor culled, and covering a
+    /// pixel center.
+    #[inline(always)]
+    fn binned(&self) -> u8 {
+        self.small & !self.degenerate & !self.culled & self.covers
+    }
+
     /// Emits lane `k` (a small triangle) like [`setup_one`].
     #[inline(always)]
     fn emit(
@@ -1124,7 +1130,7 @@ mod tests {
                 );
             }
             let set = setup8(&ctx, &batch);
-            if set.small & !set.degenerate & !set.culled & set.covers != u8::MAX {
+            if set.binned() != u8::MAX {
                 continue;
             }
             whole += 1;
