@@ -41,6 +41,10 @@ impl ClipVertex {
 /// The six planes as bits of an outcode.
 const PLANES: usize = 6;
 
+/// The outcode bit of the near plane ([`GuardBand::outcode`]): set for a point in front of
+/// it (nearer to the eye), or not finite.
+pub const NEAR_BIT: u8 = 1;
+
 /// The guard band: how far outside the screen (in NDC units) vertices may go before x/y
 /// clipping cuts them.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -167,6 +167,11 @@ struct RenderArgs {
     /// Print one JSON line of figures instead of the summary.
     #[arg(long)]
     json: bool,
+    /// Rasterize the inner faces of solids (built-in spheres, tori, cubes, capped cylinders)
+    /// even where they cannot be seen. The image is the same; without the flag they are
+    /// skipped while a solid lies beyond the near plane (counted as "hidden").
+    #[arg(long)]
+    draw_hidden_faces: bool,
 }
 
 /// A failure and its exit code.
@@ -288,7 +293,8 @@ fn median(v: &mut [f64]) -> f64 {
 
 fn run_render(args: &RenderArgs) -> Result<(), Failure> {
     check_output_path(&args.output, "png")?;
-    let scene = load_scene(args.scene.as_deref(), args.width, args.height)?;
+    let mut scene = load_scene(args.scene.as_deref(), args.width, args.height)?;
+    scene.skip_hidden_faces = !args.draw_hidden_faces;
     let pool = thread_pool(args.threads)?;
     let kernel = kernel_of(args.kernel);
     let tiles_done = AtomicUsize::new(0);
@@ -440,7 +446,7 @@ fn print_summary(scene: &Scene, frame: &Frame, out: &Path, threads: usize) {
     let s = &frame.stats;
     let t = &s.times;
     println!(
-        "{} {}x{}: {} triangles in, {} drawn ({} culled, {} outside, {} degenerate), {} pixels shaded; \
+        "{} {}x{}: {} triangles in, {} drawn ({} culled, {} hidden, {} outside, {} degenerate), {} pixels shaded; \
          vertex {:.1} ms, setup+bin {:.1} ms, raster {:.1} ms, shade {:.1} ms (cpu, {:.1} ms wall), \
          compose {:.1} ms, total {:.1} ms on {} threads -> {}",
         scene.name,
@@ -449,6 +455,7 @@ fn print_summary(scene: &Scene, frame: &Frame, out: &Path, threads: usize) {
         s.setup.input,
         s.setup.drawn,
         s.setup.culled,
+        s.setup.hidden,
         s.setup.outside,
         s.setup.degenerate,
         s.pixels_shaded,
@@ -484,6 +491,7 @@ fn json_line(
         "height": frame.image.grid().height,
         "triangles": scene.triangle_count(),
         "triangles_drawn": frame.stats.setup.drawn,
+        "triangles_hidden": frame.stats.setup.hidden,
         "pixels_shaded": frame.stats.pixels_shaded,
         "frames": times.len(),
         "threads": threads,

@@ -21,7 +21,7 @@ use rayon::prelude::*;
 
 use crate::bin::{TILE_SIZE, TileGrid};
 use crate::camera::{EyeRays, Viewport};
-use crate::clip::GuardBand;
+use crate::clip::{GuardBand, NEAR_BIT};
 use crate::fixed::MAX_COORD;
 use crate::framebuffer::{TiledImage, pack, quantize_rgb, unpack};
 use crate::lighting::Facing;
@@ -30,7 +30,7 @@ use crate::raster::{
     PREFETCH_MIN_VERTICES, PREFETCH_ROWS_AHEAD, PlaneCache, Segment, SurfaceSource, TILE_PIXELS,
     TileBuffers, TileRectPx, prefetch_row_vertices, raster_tile, resolve_segment, triangle,
 };
-use crate::scene::{Scene, ShadingMode};
+use crate::scene::{Cull, Scene, ShadingMode};
 use crate::setup::{
     CHUNK_TRIANGLES, InputTriangle, SetupChunk, SetupContext, SetupStats, VertexSource, map3,
     setup_chunk_into,
@@ -655,6 +655,8 @@ pub fn setup_stage_into(scene: &Scene, stage: &VertexStage, chunks: &mut Vec<Set
     let total = tri_starts[scene.objects.len()];
     let chunk_count = total.div_ceil(CHUNK_TRIANGLES);
     let src = vertex_source(vertices, &stage.vertex_colors);
+    let hidden = hidden_sides(scene, vertices);
+    let hidden = hidden.as_slice();
     chunks.resize_with(chunk_count, SetupChunk::default);
     chunks.par_iter_mut().enumerate().for_each(|(c, chunk)| {
         let range = c * CHUNK_TRIANGLES..((c + 1) * CHUNK_TRIANGLES).min(total);
@@ -679,10 +681,49 @@ pub fn setup_stage_into(scene: &Scene, stage: &VertexStage, chunks: &mut Vec<Set
                 verts: map3(triangles[t - start], |i| base + i),
                 face: t as u32,
                 object: object as u32,
+                hidden: hidden[object],
             }
         };
         setup_chunk_into(&ctx, &src, range, fetch, chunk);
     });
+}
+
+/// Per object, the facing on screen that cannot be seen this frame ([`InputTriangle::hidden`]):
+/// for a [solid](crate::scene::Object::solid) object with every vertex on or beyond the near
+/// plane (no vertex's outcode has [`NEAR_BIT`]; a non-finite vertex has it), the facing of
+/// its inner faces: back faces (clockwise on screen), or front faces when its transform
+/// mirrors (a negative determinant turns its outer faces clockwise). [`Cull::None`] for
+/// every other object, and for all of them without [`Scene::skip_hidden_faces`].
+///
+/// Why this is exact: the surface lies in the region the near plane bounds, so a pixel's
+/// ray enters that region outside the solid, and a ray from outside a closed surface without
+/// self-intersections meets it first where it enters the solid, at an outer face; every inner
+/// face along the ray is farther and loses the depth test. Clipping at the far plane or the
+/// guard band removes the farther point before the nearer one.
+fn hidden_sides(scene: &Scene, vertices: &Vertices) -> Vec<Cull> {
+    let starts = &vertices.object_start;
+    scene
+        .objects
+        .iter()
+        .enumerate()
+        .map(|(o, object)| {
+            if !scene.skip_hidden_faces || !object.solid {
+                return Cull::None;
+            }
+            let Some(codes) = vertices.outcode.get(starts[o]..starts[o + 1]) else {
+                return Cull::None;
+            };
+            let det = object.transform.matrix().determinant();
+            let near = codes.iter().fold(0, |u, &c| u | c) & NEAR_BIT != 0;
+            if near || !det.is_finite() || det == 0.0 {
+                Cull::None
+            } else if det > 0.0 {
+                Cull::Back
+            } else {
+                Cull::Front
+            }
+        })
+        .collect()
 }
 
 /// Front colors, and back colors (the same as the front when lighting is one-sided).

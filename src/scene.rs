@@ -134,6 +134,12 @@ pub struct Object {
     pub normals: NormalsMode,
     /// Placement.
     pub transform: Transform,
+    /// The mesh is the whole surface of a solid ([`Generator::encloses_volume`]: a built-in
+    /// sphere, torus, cube or capped cylinder; never an OBJ file, whose surface specula cannot
+    /// prove closed and free of self-intersections). While the whole surface lies beyond the
+    /// near plane its inner faces cannot be seen, and the renderer skips them
+    /// ([`Scene::skip_hidden_faces`]).
+    pub solid: bool,
 }
 
 /// A loaded, validated scene.
@@ -158,6 +164,15 @@ pub struct Scene {
     pub objects: Vec<Object>,
     /// Teaching overlays drawn over the render (`[[overlays]]`).
     pub overlays: Vec<Overlay>,
+    /// Skip the inner faces of [solid](Object::solid) objects whose surface lies entirely
+    /// beyond the near plane (true when loaded; `specula render --draw-hidden-faces` clears
+    /// it). Along any pixel's ray such a surface is met first at an outer face, nearer than
+    /// every inner face behind it, so the depth test would discard the inner faces anyway:
+    /// the image is the same, with less work (half of a `cull = "none"` sphere's triangles).
+    /// It can differ only where the two are not kept apart exactly: at a pixel where an outer
+    /// and an inner face tie in depth (a silhouette edge through a pixel center) or where
+    /// snapping to 1/256 pixel folds a silhouette sliver over; the outer face is drawn there.
+    pub skip_hidden_faces: bool,
 }
 
 /// Where an overlay's vectors start.
@@ -762,6 +777,7 @@ impl RawScene {
             cull: l.cull.unwrap_or_default(),
             lights,
             objects,
+            skip_hidden_faces: true,
         })
     }
 }
@@ -1106,6 +1122,7 @@ impl RawObject {
                 (MeshKey::Generated(g), name)
             }
         };
+        let solid = matches!(&key, MeshKey::Generated(g) if g.encloses_volume());
         let cache_key = (key, normals);
         let mesh = if let Some((_, m)) = cache.iter().find(|(k, _)| *k == cache_key) {
             Arc::clone(m)
@@ -1139,6 +1156,7 @@ impl RawObject {
                 rotate_deg: self.rotate.map_or(Vec3::ZERO, |v| v.0),
                 scale: self.scale.map_or(Vec3::ONE, |s| s.0),
             },
+            solid,
         })
     }
 }

@@ -13,6 +13,8 @@
 //!   depth `z = z0 + zx dx + zy dy` (screen-linear), and for shading `1/w` and every attribute
 //!   divided by `w` (perspective-correct: the attribute is `plane(a/w) / plane(1/w)`).
 //! - A triangle that covers no pixel center is counted as drawn but not binned.
+//! - A triangle of the side its input marks hidden ([`InputTriangle::hidden`]: the inner
+//!   faces of a solid seen from outside) is skipped like a culled one and counted as hidden.
 //! - Work is split into fixed-size chunks of input triangles; each chunk's output (triangles,
 //!   clipped vertices and bins) is independent, so the frame does not depend on the number of
 //!   threads.
@@ -153,6 +155,9 @@ pub struct SetupStats {
     pub drawn: u64,
     /// Dropped by face culling.
     pub culled: u64,
+    /// Skipped as faces that cannot be seen: the inner side of a solid seen from outside
+    /// ([`InputTriangle::hidden`]), when face culling did not drop them already.
+    pub hidden: u64,
     /// Entirely outside the view volume.
     pub outside: u64,
     /// Zero area after snapping, or non-finite.
@@ -167,6 +172,7 @@ impl SetupStats {
         self.input += o.input;
         self.drawn += o.drawn;
         self.culled += o.culled;
+        self.hidden += o.hidden;
         self.outside += o.outside;
         self.degenerate += o.degenerate;
         self.clipped += o.clipped;
@@ -197,6 +203,31 @@ pub struct InputTriangle {
     pub face: u32,
     /// The object it belongs to.
     pub object: u32,
+    /// The facing that cannot be seen and is skipped: for the faces of a solid whose
+    /// surface lies beyond the near plane, the side its inner faces show on screen
+    /// (`crate::render` decides; [`Cull::None`] otherwise). Skipping them does not change
+    /// the image, only the work: along any pixel's ray the solid's outer surface comes first.
+    pub hidden: Cull,
+}
+
+/// Whether a triangle of facing `front` is dropped by face culling `cull`.
+#[inline(always)]
+fn drops(cull: Cull, front: bool) -> bool {
+    match cull {
+        Cull::None => false,
+        Cull::Back => !front,
+        Cull::Front => front,
+    }
+}
+
+/// [`Cull`] as the lane bits [`setup8`] tests: 1 drops back faces, 2 front faces.
+#[inline(always)]
+fn cull_bits(cull: Cull) -> i32 {
+    match cull {
+        Cull::None => 0,
+        Cull::Back => 1,
+        Cull::Front => 2,
+    }
 }
 
 /// Per-vertex data setup reads: the vertex stage's output and the two attributes that
@@ -296,6 +327,13 @@ pub fn setup_chunk_into(
             start += n;
             continue;
         }
+        // The other common batch where solids are seen from outside: eight hidden faces.
+        if n == BATCH && inside & set.skipped_hidden() == u8::MAX {
+            stats.input += BATCH as u64;
+            stats.hidden += BATCH as u64;
+            start += n;
+            continue;
+        }
         for (k, &union) in unions.iter().enumerate().take(n) {
             stats.input += 1;
             let bit = 1u8 << k;
@@ -349,6 +387,8 @@ struct Batch {
     verts: [[u32; BATCH]; 3],
     face: [u32; BATCH],
     object: [u32; BATCH],
+    /// [`InputTriangle::hidden`] as [`cull_bits`].
+    hidden: [i32; BATCH],
 }
 
 impl Batch {
@@ -360,6 +400,7 @@ impl Batch {
         }
         self.face[k] = tri.face;
         self.object[k] = tri.object;
+        self.hidden[k] = cull_bits(tri.hidden);
     }
 
     /// Lane `k`'s input triangle, as [`Batch::set_input`] stored it.
@@ -369,6 +410,11 @@ impl Batch {
             verts: [0, 1, 2].map(|v| self.verts[v][k]),
             face: self.face[k],
             object: self.object[k],
+            hidden: match self.hidden[k] {
+                1 => Cull::Back,
+                2 => Cull::Front,
+                _ => Cull::None,
+            },
         }
     }
 }
@@ -382,6 +428,8 @@ struct Setup8 {
     degenerate: u8,
     /// Dropped by face culling.
     culled: u8,
+    /// Not culled but of the facing the input marks hidden.
+    hidden: u8,
     /// Lanes whose bounding box holds a pixel center.
     covers: u8,
     /// The lanes' set-up triangles (valid where a lane is small, not degenerate nor culled,
@@ -390,11 +438,18 @@ struct Setup8 {
 }
 
 impl Setup8 {
-    /// Lanes that [`Setup8::emit`] bins: small, neither degenerate nor culled, and covering a
-    /// pixel center.
+    /// Lanes that [`Setup8::emit`] bins: small, neither degenerate, culled nor hidden, and
+    /// covering a pixel center.
     #[inline(always)]
     fn binned(&self) -> u8 {
-        self.small & !self.degenerate & !self.culled & self.covers
+        self.small & !self.degenerate & !self.culled & !self.hidden & self.covers
+    }
+
+    /// Lanes that [`Setup8::emit`] counts as hidden and skips: small, not degenerate, not
+    /// culled, and of the hidden facing.
+    #[inline(always)]
+    fn skipped_hidden(&self) -> u8 {
+        self.small & !self.degenerate & !self.culled & self.hidden
     }
 
     /// Emits lane `k` (a small triangle) like [`setup_one`].
@@ -420,6 +475,10 @@ impl Setup8 {
         }
         if self.culled & bit != 0 {
             stats.culled += 1;
+            return;
+        }
+        if self.hidden & bit != 0 {
+            stats.hidden += 1;
             return;
         }
         stats.drawn += 1;
@@ -523,11 +582,10 @@ fn setup8(ctx: &SetupContext, b: &Batch) -> Setup8 {
     let zero = i32x8::ZERO;
     let degenerate = area2.simd_eq(zero);
     let front = area2.simd_lt(zero);
-    let culled = match ctx.cull {
-        Cull::None => zero,
-        Cull::Back => !front,
-        Cull::Front => front,
-    };
+    // Face culling, then the input's hidden facing, as bits 1 (back) and 2 (front).
+    let facing = front.select(i32x8::splat(2), i32x8::splat(1));
+    let culled = !(facing & i32x8::splat(cull_bits(ctx.cull))).simd_eq(zero);
+    let hidden = !(facing & i32x8::new(b.hidden)).simd_eq(zero) & !culled;
     // Edge order: vertices 1 and 2 swap for a front face.
     let x = [x[0], front.select(x[2], x[1]), front.select(x[1], x[2])];
     let y = [y[0], front.select(y[2], y[1]), front.select(y[1], y[2])];
@@ -598,6 +656,7 @@ fn setup8(ctx: &SetupContext, b: &Batch) -> Setup8 {
         small: bits(small),
         degenerate: bits(degenerate),
         culled: bits(culled),
+        hidden: bits(hidden),
         covers: !bits(empty),
         tris: std::array::from_fn(|k| {
             raster_tri_from_dwords(rows_a[k].to_array(), rows_b[k].to_array())
@@ -718,13 +777,12 @@ fn setup_one(
         return;
     }
     let front = area2 < 0;
-    let culled = match ctx.cull {
-        Cull::None => false,
-        Cull::Back => !front,
-        Cull::Front => front,
-    };
-    if culled {
+    if drops(ctx.cull, front) {
         stats.culled += 1;
+        return;
+    }
+    if drops(tri.hidden, front) {
+        stats.hidden += 1;
         return;
     }
     stats.drawn += 1;
@@ -990,8 +1048,9 @@ mod tests {
     }
 
     /// The batch path ([`setup8`] and `Setup8::emit`) sets up exactly what [`setup_one`] does,
-    /// bit for bit, for every cull mode: both facings, zero areas, boxes off the image, and
-    /// triangles at the batch's size limit (which go to the one-by-one path).
+    /// bit for bit, for every cull mode and every hidden facing (lanes of three objects, one
+    /// per [`Cull`] value): both facings, zero areas, boxes off the image, and triangles at
+    /// the batch's size limit (which go to the one-by-one path).
     #[test]
     fn the_batch_path_equals_the_one_triangle_path() {
         let mut next = xorshift_i32(0x9e37_79b9_7f4a_7c15);
@@ -1001,11 +1060,14 @@ mod tests {
         };
         let grid = TileGrid::new(300, 200);
         let mut batched_small = 0;
-        // Lane k's input: three distinct vertices, its own face, an object other than 0.
+        let (mut hidden, mut culled) = (0, 0);
+        // Lane k's input: three distinct vertices, its own face, an object other than 0, and
+        // that object's hidden facing.
         let input = |k: usize| InputTriangle {
             verts: [3 * k as u32, 3 * k as u32 + 1, 3 * k as u32 + 2],
             face: k as u32,
             object: 1 + k as u32 % 3,
+            hidden: [Cull::None, Cull::Back, Cull::Front][k % 3],
         };
         for cull in [Cull::None, Cull::Back, Cull::Front] {
             let ctx = SetupContext {
@@ -1077,11 +1139,17 @@ mod tests {
                 assert_eq!(got, want);
                 assert_eq!(got_runs, want_runs);
                 assert_eq!(got_stats, want_stats);
+                hidden += want_stats.hidden;
+                culled += want_stats.culled;
             }
         }
         assert!(
             batched_small > 3 * 400 * BATCH / 3,
             "most lanes take the batch path"
+        );
+        assert!(
+            hidden > 500 && culled > 500,
+            "{hidden} hidden, {culled} culled"
         );
     }
 
@@ -1126,6 +1194,7 @@ mod tests {
                         verts: [3 * k as u32, 3 * k as u32 + 1, 3 * k as u32 + 2],
                         face: k as u32,
                         object: 1,
+                        hidden: Cull::None,
                     },
                 );
             }

@@ -567,3 +567,111 @@ proptest! {
         }
     }
 }
+
+// ------------------------------------------------------------------ closed solids ----
+
+/// The boundary of `mesh` once positions within `1e-5` of each other are merged: the directed
+/// edges of its non-degenerate triangles (after merging) whose reverse is not exactly one other
+/// edge, or which occur more than once. Empty exactly for a closed, consistently wound mesh.
+fn open_edges(mesh: &Mesh) -> Vec<(usize, usize)> {
+    use std::collections::HashMap;
+    let mut ids: HashMap<[i64; 3], usize> = HashMap::new();
+    let welded: Vec<usize> = mesh
+        .positions
+        .iter()
+        .map(|p| {
+            let key = p.to_array().map(|c| (f64::from(c) * 1e5).round() as i64);
+            let next = ids.len();
+            *ids.entry(key).or_insert(next)
+        })
+        .collect();
+    let mut edges: HashMap<(usize, usize), u32> = HashMap::new();
+    for t in &mesh.triangles {
+        let [a, b, c] = t.map(|i| welded[i as usize]);
+        if a == b || b == c || c == a {
+            continue; // a merged pole cell: its two edges cancel
+        }
+        for e in [(a, b), (b, c), (c, a)] {
+            *edges.entry(e).or_default() += 1;
+        }
+    }
+    let mut open: Vec<(usize, usize)> = edges
+        .iter()
+        .filter(|&(&(a, b), &n)| n != 1 || edges.get(&(b, a)) != Some(&1))
+        .map(|(&e, _)| e)
+        .collect();
+    open.sort_unstable();
+    open
+}
+
+/// The volume the triangles enclose, signed: positive when they wind counter-clockwise seen
+/// from outside.
+fn signed_volume(mesh: &Mesh) -> f64 {
+    mesh.triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| mesh.positions[i as usize].as_dvec3());
+            a.dot(b.cross(c)) / 6.0
+        })
+        .sum()
+}
+
+/// `Generator::encloses_volume` (which lets the renderer skip a solid's inner faces) is true
+/// exactly for the generators whose meshes are closed and wound outward: every edge, once
+/// the seam's, poles' and cap rims' coincident vertices are merged, is run once in each
+/// direction, and the signed volume is positive and within 3% of the solid's own (the tessellation is inscribed). The plane and the
+/// open cylinder have boundary edges.
+#[test]
+fn the_generators_that_enclose_a_volume_are_closed_and_wound_outward() {
+    use std::f64::consts::PI;
+    let cases: [(&str, Option<f64>); 11] = [
+        ("sphere = { radius = 1.5, slices = 3, stacks = 2 }", None),
+        (
+            "sphere = { radius = 1.0, slices = 190, stacks = 95 }",
+            Some(4.0 / 3.0 * PI),
+        ),
+        ("sphere = { radius = 2.0, slices = 7, stacks = 5 }", None),
+        (
+            "torus = { major_radius = 1.0, minor_radius = 0.25 }",
+            Some(2.0 * PI * PI * 0.0625),
+        ),
+        (
+            "torus = { major_radius = 2.0, minor_radius = 1.9, slices = 3, stacks = 3 }",
+            None,
+        ),
+        ("cube = { size = 2.0 }", Some(8.0)),
+        (
+            "cylinder = { radius = 0.5, height = 2.0, slices = 64, stacks = 3 }",
+            Some(PI * 0.5),
+        ),
+        (
+            "cylinder = { radius = 1.0, height = 0.1, slices = 3 }",
+            None,
+        ),
+        ("cylinder = { caps = false }", None),
+        ("plane = { size = 2.0, subdivisions = 3 }", None),
+        ("plane = {}", None),
+    ];
+    for (text, volume) in cases {
+        let g = generator(text);
+        for mode in MODES {
+            let mesh = g.build(mode);
+            let open = open_edges(&mesh);
+            assert_eq!(
+                open.is_empty(),
+                g.encloses_volume(),
+                "{text} {mode:?}: {open:?}"
+            );
+            if g.encloses_volume() {
+                let v = signed_volume(&mesh);
+                assert!(v > 0.0, "{text} {mode:?}: volume {v}");
+                if let Some(want) = volume {
+                    assert!(
+                        (v - want).abs() < 0.03 * want,
+                        "{text}: volume {v}, want {want}"
+                    );
+                }
+            }
+        }
+    }
+}

@@ -100,6 +100,24 @@ impl Generator {
         }
     }
 
+    /// Whether the mesh is the whole surface of a solid: closed (every edge shared by two
+    /// triangles running it in opposite directions, once coincident vertices are merged),
+    /// wound counter-clockwise seen from outside, and free of self-intersections. True by
+    /// construction for the sphere, the torus (always a ring torus), the cube and the capped
+    /// cylinder; false for the plane and the open cylinder.
+    ///
+    /// Seen from outside such a surface, any ray meets it first at an outer (front) face, so
+    /// the renderer may skip its inner faces without changing the image
+    /// ([`crate::scene::Object::solid`]).
+    #[must_use]
+    pub fn encloses_volume(&self) -> bool {
+        match self {
+            Generator::Sphere(_) | Generator::Torus(_) | Generator::Cube(_) => true,
+            Generator::Cylinder(c) => c.caps(),
+            Generator::Plane(_) => false,
+        }
+    }
+
     /// The mesh: with [`NormalsMode::Auto`] or [`NormalsMode::Smooth`] the analytic normals
     /// documented on each parameter type; with [`NormalsMode::Flat`] that mesh
     /// [flattened](Mesh::flatten) (every triangle its own three vertices with its face
