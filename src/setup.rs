@@ -387,8 +387,7 @@ struct Batch {
     verts: [[u32; BATCH]; 3],
     face: [u32; BATCH],
     object: [u32; BATCH],
-    /// [`InputTriangle::hidden`] as [`cull_bits`].
-    hidden: [i32; BATCH],
+    hidden: [Cull; BATCH],
 }
 
 impl Batch {
@@ -400,7 +399,7 @@ impl Batch {
         }
         self.face[k] = tri.face;
         self.object[k] = tri.object;
-        self.hidden[k] = cull_bits(tri.hidden);
+        self.hidden[k] = tri.hidden;
     }
 
     /// Lane `k`'s input triangle, as [`Batch::set_input`] stored it.
@@ -410,11 +409,7 @@ impl Batch {
             verts: [0, 1, 2].map(|v| self.verts[v][k]),
             face: self.face[k],
             object: self.object[k],
-            hidden: match self.hidden[k] {
-                1 => Cull::Back,
-                2 => Cull::Front,
-                _ => Cull::None,
-            },
+            hidden: self.hidden[k],
         }
     }
 }
@@ -585,7 +580,8 @@ fn setup8(ctx: &SetupContext, b: &Batch) -> Setup8 {
     // Face culling, then the input's hidden facing, as bits 1 (back) and 2 (front).
     let facing = front.select(i32x8::splat(2), i32x8::splat(1));
     let culled = !(facing & i32x8::splat(cull_bits(ctx.cull))).simd_eq(zero);
-    let hidden = !(facing & i32x8::new(b.hidden)).simd_eq(zero) & !culled;
+    let hidden_bits = b.hidden.map(cull_bits);
+    let hidden = !(facing & i32x8::new(hidden_bits)).simd_eq(zero) & !culled;
     // Edge order: vertices 1 and 2 swap for a front face.
     let x = [x[0], front.select(x[2], x[1]), front.select(x[1], x[2])];
     let y = [y[0], front.select(y[2], y[1]), front.select(y[1], y[2])];
