@@ -318,19 +318,21 @@ pub fn setup_chunk_into(
                 }
             }
         }
-        let set = setup8(ctx, &batch);
+        let facing = Facing8::new(ctx, &batch);
+        // Where solids are seen from outside, about half the batches: eight hidden faces,
+        // passed before the rest of their setup.
+        if n == BATCH && inside & facing.skipped_hidden() == u8::MAX {
+            stats.input += BATCH as u64;
+            stats.hidden += BATCH as u64;
+            start += n;
+            continue;
+        }
+        let set = setup8_from(ctx, &batch, &facing);
         // Most batches of a tessellated mesh: eight small triangles, all drawn and binned.
         if n == BATCH && inside & set.binned() == u8::MAX {
             stats.input += BATCH as u64;
             stats.drawn += BATCH as u64;
             set.emit_all(&mut out.raster, &mut runs, &ctx.grid);
-            start += n;
-            continue;
-        }
-        // The other common batch where solids are seen from outside: eight hidden faces.
-        if n == BATCH && inside & set.skipped_hidden() == u8::MAX {
-            stats.input += BATCH as u64;
-            stats.hidden += BATCH as u64;
             start += n;
             continue;
         }
@@ -438,13 +440,6 @@ impl Setup8 {
     #[inline(always)]
     fn binned(&self) -> u8 {
         self.small & !self.degenerate & !self.culled & !self.hidden & self.covers
-    }
-
-    /// Lanes that [`Setup8::emit`] counts as hidden and skips: small, not degenerate, not
-    /// culled, and of the hidden facing.
-    #[inline(always)]
-    fn skipped_hidden(&self) -> u8 {
-        self.small & !self.degenerate & !self.culled & self.hidden
     }
 
     /// Emits lane `k` (a small triangle) like [`setup_one`].
@@ -559,29 +554,71 @@ fn raster_tri_from_dwords(a: [u32; 8], b: [u32; 8]) -> RasterTri {
     }
 }
 
+/// The first part of [`setup8`]: eight triangles' vertices as vectors, which lanes are small
+/// (within [`BATCH_DELTA`]) and their zero areas, facings, culling and hidden facings (lane
+/// masks, all ones where true), enough to pass a batch of eight hidden faces without the rest.
+struct Facing8 {
+    x: [wide::i32x8; 3],
+    y: [wide::i32x8; 3],
+    small: wide::i32x8,
+    degenerate: wide::i32x8,
+    front: wide::i32x8,
+    culled: wide::i32x8,
+    hidden: wide::i32x8,
+}
+
+impl Facing8 {
+    #[inline(always)]
+    fn new(ctx: &SetupContext, b: &Batch) -> Self {
+        use wide::i32x8;
+        let (x, y) = (b.x.map(i32x8::new), b.y.map(i32x8::new));
+        let d = |v: [i32x8; 3], i: usize| v[i] - v[0];
+        let (d1x, d1y, d2x, d2y) = (d(x, 1), d(y, 1), d(x, 2), d(y, 2));
+        let limit = i32x8::splat(BATCH_DELTA);
+        let near = |v: i32x8| v.abs().simd_lt(limit);
+        let small = near(d1x) & near(d1y) & near(d2x) & near(d2y);
+        let area2 = d1x * d2y - d1y * d2x;
+        let zero = i32x8::ZERO;
+        let front = area2.simd_lt(zero);
+        // Face culling, then the input's hidden facing, as bits 1 (back) and 2 (front).
+        let facing = front.select(i32x8::splat(2), i32x8::splat(1));
+        let culled = !(facing & i32x8::splat(cull_bits(ctx.cull))).simd_eq(zero);
+        let hidden = !(facing & i32x8::new(b.hidden.map(cull_bits))).simd_eq(zero) & !culled;
+        Self {
+            x,
+            y,
+            small,
+            degenerate: area2.simd_eq(zero),
+            front,
+            culled,
+            hidden,
+        }
+    }
+
+    /// The lanes [`Setup8::emit`] would count as hidden and skip: small, not degenerate, not
+    /// culled, and of the hidden facing.
+    #[inline(always)]
+    fn skipped_hidden(&self) -> u8 {
+        (self.small & !self.degenerate & !self.culled & self.hidden).to_bitmask() as u8
+    }
+}
+
 /// Sets up eight triangles at once: the arithmetic of [`setup_one`] (the same operations in
 /// the same order, so the same bits), for the lanes whose vertex differences are below
 /// [`BATCH_DELTA`]. Lanes with other data compute garbage that `small` marks unused.
-#[inline(always)]
+#[cfg(test)]
 fn setup8(ctx: &SetupContext, b: &Batch) -> Setup8 {
+    setup8_from(ctx, b, &Facing8::new(ctx, b))
+}
+
+/// [`setup8`] from its first part `f` ([`Facing8::new`] of the same batch).
+#[inline(always)]
+fn setup8_from(ctx: &SetupContext, b: &Batch, f: &Facing8) -> Setup8 {
     use wide::{f32x8, i32x8};
     let bits = |m: i32x8| m.to_bitmask() as u8;
-    let (x, y) = (b.x.map(i32x8::new), b.y.map(i32x8::new));
+    let (x, y, front) = (f.x, f.y, f.front);
     let z = b.z.map(f32x8::new);
-    let d = |v: [i32x8; 3], i: usize| v[i] - v[0];
-    let (d1x, d1y, d2x, d2y) = (d(x, 1), d(y, 1), d(x, 2), d(y, 2));
-    let limit = i32x8::splat(BATCH_DELTA);
-    let near = |v: i32x8| v.abs().simd_lt(limit);
-    let small = near(d1x) & near(d1y) & near(d2x) & near(d2y);
-    let area2 = d1x * d2y - d1y * d2x;
     let zero = i32x8::ZERO;
-    let degenerate = area2.simd_eq(zero);
-    let front = area2.simd_lt(zero);
-    // Face culling, then the input's hidden facing, as bits 1 (back) and 2 (front).
-    let facing = front.select(i32x8::splat(2), i32x8::splat(1));
-    let culled = !(facing & i32x8::splat(cull_bits(ctx.cull))).simd_eq(zero);
-    let hidden_bits = b.hidden.map(cull_bits);
-    let hidden = !(facing & i32x8::new(hidden_bits)).simd_eq(zero) & !culled;
     // Edge order: vertices 1 and 2 swap for a front face.
     let x = [x[0], front.select(x[2], x[1]), front.select(x[1], x[2])];
     let y = [y[0], front.select(y[2], y[1]), front.select(y[1], y[2])];
@@ -649,10 +686,10 @@ fn setup8(ctx: &SetupContext, b: &Batch) -> Setup8 {
         wide::u32x8::transpose(fields_b),
     );
     Setup8 {
-        small: bits(small),
-        degenerate: bits(degenerate),
-        culled: bits(culled),
-        hidden: bits(hidden),
+        small: bits(f.small),
+        degenerate: bits(f.degenerate),
+        culled: bits(f.culled),
+        hidden: bits(f.hidden),
         covers: !bits(empty),
         tris: std::array::from_fn(|k| {
             raster_tri_from_dwords(rows_a[k].to_array(), rows_b[k].to_array())
@@ -1056,7 +1093,7 @@ mod tests {
         };
         let grid = TileGrid::new(300, 200);
         let mut batched_small = 0;
-        let (mut hidden, mut culled) = (0, 0);
+        let (mut hidden, mut culled, mut passed_hidden) = (0, 0, 0);
         // Lane k's input: three distinct vertices, its own face, an object other than 0, and
         // that object's hidden facing.
         let input = |k: usize| InputTriangle {
@@ -1102,6 +1139,23 @@ mod tests {
                     batch.set_input(k, &input(k));
                 }
                 let set = setup8(&ctx, &batch);
+                // The lanes the chunk loop passes as hidden before the rest of `setup8`: the
+                // one-triangle path counts each as hidden and sets up nothing.
+                let passed = Facing8::new(&ctx, &batch).skipped_hidden();
+                for (k, s) in screens.iter().enumerate() {
+                    if passed & (1 << k) != 0 {
+                        let tri = input(k);
+                        let (mut stats, mut tris) = (SetupStats::default(), Vec::new());
+                        let mut runs = TileRuns::new(&grid);
+                        setup_one(&ctx, s, tri.verts, &tri, &mut stats, &mut tris, &mut runs);
+                        let want = SetupStats {
+                            hidden: 1,
+                            ..SetupStats::default()
+                        };
+                        assert_eq!((stats, tris.len()), (want, 0));
+                        passed_hidden += 1;
+                    }
+                }
                 let (mut want, mut got) = (Vec::new(), Vec::new());
                 let (mut want_runs, mut got_runs) = (TileRuns::new(&grid), TileRuns::new(&grid));
                 let (mut want_stats, mut got_stats) =
@@ -1144,8 +1198,8 @@ mod tests {
             "most lanes take the batch path"
         );
         assert!(
-            hidden > 500 && culled > 500,
-            "{hidden} hidden, {culled} culled"
+            hidden > 500 && culled > 500 && passed_hidden > 500,
+            "{hidden} hidden ({passed_hidden} passed early), {culled} culled"
         );
     }
 
