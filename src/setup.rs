@@ -210,17 +210,7 @@ pub struct InputTriangle {
     pub hidden: Cull,
 }
 
-/// Whether a triangle of facing `front` is dropped by face culling `cull`.
-#[inline(always)]
-fn drops(cull: Cull, front: bool) -> bool {
-    match cull {
-        Cull::None => false,
-        Cull::Back => !front,
-        Cull::Front => front,
-    }
-}
-
-/// [`Cull`] as the lane bits [`setup8`] tests: 1 drops back faces, 2 front faces.
+/// [`Cull`] as bits: 1 drops back faces, 2 front faces ([`facing_bit`]).
 #[inline(always)]
 fn cull_bits(cull: Cull) -> i32 {
     match cull {
@@ -228,6 +218,19 @@ fn cull_bits(cull: Cull) -> i32 {
         Cull::Back => 1,
         Cull::Front => 2,
     }
+}
+
+/// A triangle's facing as the bit [`cull_bits`] sets to drop it: 2 for a front face, 1 for a
+/// back face ([`Facing8::new`] selects the same per lane).
+#[inline(always)]
+fn facing_bit(front: bool) -> i32 {
+    if front { 2 } else { 1 }
+}
+
+/// Whether a triangle of facing `front` is dropped by face culling `cull`.
+#[inline(always)]
+fn drops(cull: Cull, front: bool) -> bool {
+    cull_bits(cull) & facing_bit(front) != 0
 }
 
 /// Per-vertex data setup reads: the vertex stage's output and the two attributes that
@@ -272,7 +275,7 @@ pub fn setup_chunk(
 ///
 /// Input triangles are taken 8 at a time: those inside the guard band whose vertices lie
 /// within [`BATCH_DELTA`] of each other (nearly all of a tessellated mesh) are set up together
-/// in SIMD (`setup8`, the same operations as the one-triangle path, so the same bits), the
+/// in SIMD (`setup8_from`, the same operations as the one-triangle path, so the same bits), the
 /// others one by one, and the results are emitted in submission order.
 #[inline(always)]
 pub fn setup_chunk_into(
@@ -416,7 +419,7 @@ impl Batch {
     }
 }
 
-/// What [`setup8`] found for eight triangles, per lane.
+/// What [`setup8_from`] found for eight triangles, per lane.
 #[derive(Clone, Copy, Debug)]
 struct Setup8 {
     /// Lanes within [`BATCH_DELTA`]: the other fields are valid for them.
@@ -554,7 +557,7 @@ fn raster_tri_from_dwords(a: [u32; 8], b: [u32; 8]) -> RasterTri {
     }
 }
 
-/// The first part of [`setup8`]: eight triangles' vertices as vectors, which lanes are small
+/// The first part of [`setup8_from`]: eight triangles' vertices as vectors, which lanes are small
 /// (within [`BATCH_DELTA`]) and their zero areas, facings, culling and hidden facings (lane
 /// masks, all ones where true), enough to pass a batch of eight hidden faces without the rest.
 struct Facing8 {
@@ -580,8 +583,11 @@ impl Facing8 {
         let area2 = d1x * d2y - d1y * d2x;
         let zero = i32x8::ZERO;
         let front = area2.simd_lt(zero);
-        // Face culling, then the input's hidden facing, as bits 1 (back) and 2 (front).
-        let facing = front.select(i32x8::splat(2), i32x8::splat(1));
+        // Face culling, then the input's hidden facing: `drops` per lane.
+        let facing = front.select(
+            i32x8::splat(facing_bit(true)),
+            i32x8::splat(facing_bit(false)),
+        );
         let culled = !(facing & i32x8::splat(cull_bits(ctx.cull))).simd_eq(zero);
         let hidden = !(facing & i32x8::new(b.hidden.map(cull_bits))).simd_eq(zero) & !culled;
         Self {
@@ -603,15 +609,16 @@ impl Facing8 {
     }
 }
 
-/// Sets up eight triangles at once: the arithmetic of [`setup_one`] (the same operations in
-/// the same order, so the same bits), for the lanes whose vertex differences are below
-/// [`BATCH_DELTA`]. Lanes with other data compute garbage that `small` marks unused.
+/// [`setup8_from`] with its first part computed here (for the tests).
 #[cfg(test)]
 fn setup8(ctx: &SetupContext, b: &Batch) -> Setup8 {
     setup8_from(ctx, b, &Facing8::new(ctx, b))
 }
 
-/// [`setup8`] from its first part `f` ([`Facing8::new`] of the same batch).
+/// Sets up eight triangles at once, from their first part `f` ([`Facing8::new`] of the same
+/// batch): the arithmetic of [`setup_one`] (the same operations in the same order, so the
+/// same bits), for the lanes whose vertex differences are below [`BATCH_DELTA`]. Lanes with
+/// other data compute garbage that `small` marks unused.
 #[inline(always)]
 fn setup8_from(ctx: &SetupContext, b: &Batch, f: &Facing8) -> Setup8 {
     use wide::{f32x8, i32x8};

@@ -68,6 +68,16 @@ fn both(text: &str) -> (Frame, Frame) {
     (skipped, render_default(&s))
 }
 
+/// The color of the image's center pixel (the images are 160 x 120).
+fn center(f: &Frame) -> [u8; 3] {
+    f.image.pixel(80, 60).unwrap()
+}
+
+/// The inner faces' yellow back material lit: red and green above blue.
+fn yellow([r, g, b]: [u8; 3]) -> bool {
+    r > b && g > b
+}
+
 /// The number of pixels whose colors differ.
 fn differing(a: &Frame, b: &Frame) -> usize {
     let (a, b) = (a.image.to_framebuffer(), b.image.to_framebuffer());
@@ -124,46 +134,35 @@ fn a_solid_around_the_camera_shows_its_inner_faces() {
     let (skipped, drawn) = both(&text);
     assert_eq!(skipped.stats.setup.hidden, 0);
     assert_eq!(differing(&skipped, &drawn), 0);
-    let [r, g, b] = skipped.image.pixel(80, 60).unwrap();
-    assert!(
-        r > b && g > b,
-        "the inside's yellow at the center: {:?}",
-        [r, g, b]
-    );
+    let c = center(&skipped);
+    assert!(yellow(c), "the inside's yellow at the center: {c:?}");
 }
 
 #[test]
 fn a_solid_cut_by_the_near_plane_shows_its_inner_faces_through_the_cut() {
     // The near plane (2.6 from the eye at z = 3) cuts the front of a unit sphere at the
     // origin: the center pixel looks through the cut at the inner faces behind.
-    let text = solids(
-        [0.0, 0.0, 3.0],
-        2.6,
-        &object("sphere = { radius = 1.0, slices = 48, stacks = 24 }", ""),
-    );
-    let (skipped, drawn) = both(&text);
+    let seen_from = |z: f32| {
+        solids(
+            [0.0, 0.0, z],
+            2.6,
+            &object("sphere = { radius = 1.0, slices = 48, stacks = 24 }", ""),
+        )
+    };
+    let (skipped, drawn) = both(&seen_from(3.0));
     assert_eq!(
         skipped.stats.setup.hidden, 0,
         "a solid crossing near is not skipped"
     );
     assert!(skipped.stats.setup.clipped > 0, "the near plane cuts it");
     assert_eq!(differing(&skipped, &drawn), 0);
-    let [r, g, b] = skipped.image.pixel(80, 60).unwrap();
-    assert!(
-        r > b && g > b,
-        "the inside's yellow through the cut: {:?}",
-        [r, g, b]
-    );
+    let c = center(&skipped);
+    assert!(yellow(c), "the inside's yellow through the cut: {c:?}");
     // Moved back beyond the near plane, the sphere's inside is hidden and skipped.
-    let text = solids(
-        [0.0, 0.0, 4.0],
-        2.6,
-        &object("sphere = { radius = 1.0, slices = 48, stacks = 24 }", ""),
-    );
-    let (skipped, drawn) = both(&text);
+    let (skipped, drawn) = both(&seen_from(4.0));
     assert!(skipped.stats.setup.hidden > 1000);
     assert_eq!(differing(&skipped, &drawn), 0);
-    let [r, g, b] = skipped.image.pixel(80, 60).unwrap();
+    let [r, g, b] = center(&skipped);
     assert!(b > r && b > g, "the outside's blue: {:?}", [r, g, b]);
 }
 
