@@ -570,7 +570,8 @@ proptest! {
 
 // ------------------------------------------------------------------ closed solids ----
 
-/// The boundary of `mesh` once positions within `1e-5` of each other are merged: the directed
+/// The boundary of `mesh` once positions that round to the same point of a `1e-5` grid are
+/// merged (a pair split by a grid line stays apart and shows as open edges): the directed
 /// edges of its non-degenerate triangles (after merging) whose reverse is not exactly one other
 /// edge, or which occur more than once. Empty exactly for a closed, consistently wound mesh.
 fn open_edges(mesh: &Mesh) -> Vec<(usize, usize)> {
