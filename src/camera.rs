@@ -185,6 +185,17 @@ pub struct EyeRays {
 }
 
 impl EyeRays {
+    /// Where the ray through pixel coordinates `(px, py)` meets the plane of triangle `w`
+    /// (on either side of the eye); `None` when the ray runs along the plane or the triangle
+    /// is degenerate.
+    #[must_use]
+    pub fn hit_plane(&self, px: f32, py: f32, w: [Vec3; 3]) -> Option<Vec3> {
+        let d = self.direction(px, py);
+        let n = (w[1] - w[0]).cross(w[2] - w[0]);
+        let t = (w[0] - self.eye).dot(n) / d.dot(n);
+        t.is_finite().then(|| self.eye + d * t)
+    }
+
     /// The rays of `camera` over `viewport`.
     #[must_use]
     pub fn new(camera: &Camera, viewport: &Viewport) -> Self {

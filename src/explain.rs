@@ -4,9 +4,16 @@
 //! ([`crate::render::Prepared::probe`]); the terms come from the reference
 //! [`crate::lighting::shade`] at that point, and the reported 8-bit value is the pixel the
 //! renderer writes (same tile, same kernel), so `explain` and `render` cannot disagree about
-//! the output. With Gouraud or flat shading the pixel is an interpolated vertex color or a face
-//! color; the terms are still evaluated at the pixel's point (with the interpolated normal, or
-//! the face normal) to show the equation, and the text says so.
+//! the output. The terms are those of the color the pixel shows:
+//!
+//! - per-pixel (Phong) shading: the equation at the pixel's surface point, with the
+//!   interpolated normal; `quantize(color) == rgb8` (within 1/255 between kernels);
+//! - flat shading: the equation at the face's centroid with the face normal, which is what
+//!   every pixel of the face shows;
+//! - Gouraud shading: the pixel interpolates the lit colors of the triangle's three vertices
+//!   (of the side seen) with its perspective-correct weights, `quantize(sum w_i c_i) ==
+//!   rgb8` within 1/255; the equation at the pixel's point follows for comparison, as
+//!   per-pixel shading would compute it.
 
 use std::fmt::Write as _;
 
@@ -69,10 +76,33 @@ pub struct SurfaceTerms {
     /// Every term of the equation, from the reference `shade` (its `n` is the normal used,
     /// flipped for a two-sided back face).
     pub shading: Shading,
-    /// World position.
+    /// World position the terms are evaluated at: the pixel's surface point, or (flat
+    /// shading) the face's centroid.
     pub p: Vec3,
     /// The refracted direction per light (`None` on total internal reflection).
     pub t: Vec<Option<Vec3>>,
+    /// Gouraud shading: what the pixel interpolates.
+    pub gouraud: Option<GouraudTerms>,
+}
+
+/// What a Gouraud-shaded pixel is: the lit colors of its triangle's vertices and its weights.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GouraudTerms {
+    /// The colors of the side seen at the input triangle's three vertices, as the vertex
+    /// stage lit them (clamped to `[0, 1]` when the pixel is written).
+    pub vertex_colors: [Vec3; 3],
+    /// The pixel center's perspective-correct weights of the three vertices.
+    pub weights: [f32; 3],
+}
+
+impl GouraudTerms {
+    /// The interpolated color, `sum w_i c_i`, clamped to `[0, 1]`.
+    #[must_use]
+    pub fn color(&self) -> Vec3 {
+        let [c0, c1, c2] = self.vertex_colors;
+        let [w0, w1, w2] = self.weights;
+        (c0 * w0 + c1 * w1 + c2 * w2).clamp(Vec3::ZERO, Vec3::ONE)
+    }
 }
 
 /// Explains pixel `(x, y)` of `scene` rendered with `kernel`; `eta` gives the media for `t`.
@@ -113,7 +143,22 @@ pub fn explain_prepared(
     };
     let object = &scene.objects[hit.object];
     let lighting = scene.lighting();
-    let shading = lighting.shade_point(&object.materials, hit.p, hit.n, hit.facing);
+    let world = hit.vertices.map(|i| prepared.vertices.world[i]);
+    let p = match scene.shading {
+        ShadingMode::Flat => (world[0] + world[1] + world[2]) / 3.0,
+        ShadingMode::Phong | ShadingMode::Gouraud => hit.p,
+    };
+    let gouraud = prepared.vertex_colors.as_ref().map(|(front, back)| {
+        let colors = match hit.facing {
+            Facing::Front => front,
+            Facing::Back => back,
+        };
+        GouraudTerms {
+            vertex_colors: hit.vertices.map(|i| colors[i]),
+            weights: hit.weights,
+        }
+    });
+    let shading = lighting.shade_point(&object.materials, p, hit.n, hit.facing);
     let two_sided_back = scene.model.two_sided && hit.facing == Facing::Back;
     let material = if two_sided_back {
         object.back_material_name.clone()
@@ -136,9 +181,10 @@ pub fn explain_prepared(
             facing: hit.facing,
             mode: scene.shading,
             eta,
-            p: hit.p,
+            p,
             t,
             shading,
+            gouraud,
         }),
     })
 }
@@ -179,22 +225,45 @@ impl Explanation {
             facing_name(s.facing),
             s.material
         );
-        match s.mode {
-            ShadingMode::Phong => {}
-            ShadingMode::Gouraud => {
+        match (s.mode, &s.gouraud) {
+            (ShadingMode::Gouraud, Some(g)) => {
                 let _ = writeln!(
                     o,
-                    "shading = \"gouraud\": the pixel interpolates the vertices' colors; below, the equation at this point"
+                    "shading = \"gouraud\": the pixel interpolates its triangle's vertex colors with its perspective-correct weights"
+                );
+                for (i, (c, w)) in g.vertex_colors.iter().zip(g.weights).enumerate() {
+                    let _ = writeln!(o, "  vertex {i}: color {}  weight w{i} = {w:.5}", v3(*c));
+                }
+                let _ = writeln!(o, "  w0 c0 + w1 c1 + w2 c2 = {} (clamped)", v3(g.color()));
+                let _ = writeln!(
+                    o,
+                    "rgb8 = {:?} (the pixel `specula render` writes)",
+                    self.rgb8
+                );
+                let _ = writeln!(
+                    o,
+                    "for comparison, the equation at the pixel's point (what per-pixel shading shows):"
                 );
             }
-            ShadingMode::Flat => {
+            (ShadingMode::Flat, _) => {
                 let _ = writeln!(
                     o,
-                    "shading = \"flat\": the pixel is the face's color (lit at its centroid); below, the equation at this point"
+                    "shading = \"flat\": the pixel shows its face's color, the equation at the face's centroid with the face normal"
+                );
+            }
+            _ => {
+                let _ = writeln!(
+                    o,
+                    "shading = \"phong\": the pixel shows the equation at its surface point, with the interpolated normal"
                 );
             }
         }
-        let _ = writeln!(o, "p = {}", v3(s.p));
+        let at = if s.mode == ShadingMode::Flat {
+            " (the face's centroid)"
+        } else {
+            ""
+        };
+        let _ = writeln!(o, "p = {}{at}", v3(s.p));
         let flipped = if scene.model.two_sided && s.facing == Facing::Back {
             " (flipped: two-sided back face)"
         } else {
@@ -291,11 +360,13 @@ impl Explanation {
         }
         let _ = writeln!(o, "sum            = {}", v3(sh.sum));
         let _ = writeln!(o, "color (clamped) = {}", v3(sh.color));
-        let _ = writeln!(
-            o,
-            "rgb8 = {:?} (the pixel `specula render` writes)",
-            self.rgb8
-        );
+        if s.gouraud.is_none() {
+            let _ = writeln!(
+                o,
+                "rgb8 = {:?} (the pixel `specula render` writes)",
+                self.rgb8
+            );
+        }
         o
     }
 
@@ -336,7 +407,7 @@ impl Explanation {
                 })
             })
             .collect();
-        json!({
+        let mut value = json!({
             "pixel": [x, y],
             "background": false,
             "object": s.object.0,
@@ -356,6 +427,13 @@ impl Explanation {
             "sum": j3(sh.sum),
             "color": j3(sh.color),
             "rgb8": self.rgb8,
-        })
+        });
+        if let Some(g) = &s.gouraud {
+            value["gouraud"] = json!({
+                "vertex_colors": g.vertex_colors.map(j3),
+                "weights": g.weights,
+            });
+        }
+        value
     }
 }

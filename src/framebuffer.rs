@@ -5,6 +5,8 @@
 //! directory and renamed into place, so a failed write never leaves a truncated image and
 //! never replaces an existing one.
 
+use std::fs::File;
+use std::io::{BufWriter, Write};
 use std::path::Path;
 
 use glam::Vec3;
@@ -131,44 +133,78 @@ impl Framebuffer {
         Some([self.pixels[i], self.pixels[i + 1], self.pixels[i + 2]])
     }
 
-    /// Writes a PNG file via a temporary file renamed into place.
-    pub fn write_png(&self, path: &Path) -> Result<(), WriteError> {
-        let display = path.display().to_string();
-        let io = |source| WriteError::Io {
-            path: display.clone(),
-            source,
-        };
-        let dir = path
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        let name = path
-            .file_name()
-            .map_or("out".into(), |n| n.to_string_lossy().into_owned());
-        let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-        let result = image::save_buffer_with_format(
-            &tmp,
+    /// Encodes the image as PNG into `out` (a file, standard output, a buffer): the same
+    /// bytes wherever they go.
+    ///
+    /// # Errors
+    /// The encoder's error, or the writer's as [`image::ImageError::IoError`].
+    pub fn encode_png(&self, out: impl Write) -> Result<(), image::ImageError> {
+        use image::ImageEncoder as _;
+        image::codecs::png::PngEncoder::new(out).write_image(
             &self.pixels,
             self.width as u32,
             self.height as u32,
             image::ExtendedColorType::Rgb8,
-            image::ImageFormat::Png,
-        );
-        if let Err(source) = result {
-            let _ = std::fs::remove_file(&tmp);
-            return Err(match source {
-                image::ImageError::IoError(e) => io(e),
-                other => WriteError::Encode {
-                    path: display,
-                    source: other,
-                },
-            });
-        }
-        std::fs::rename(&tmp, path).map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            io(e)
-        })
+        )
     }
+
+    /// Writes a PNG file via a temporary file renamed into place ([`write_atomically`]).
+    ///
+    /// # Errors
+    /// [`WriteError`] naming the path.
+    pub fn write_png(&self, path: &Path) -> Result<(), WriteError> {
+        write_atomically(path, |w| self.encode_png(w))
+    }
+}
+
+/// Writes `path` through a temporary file in the same directory, renamed into place once
+/// `body` has written all of it: a failed or killed write leaves any existing file as it was
+/// and removes its temporary file (a killed process leaves a `.NAME.PID.tmp` behind only if
+/// it dies between creating and renaming it).
+///
+/// # Errors
+/// [`WriteError`] naming the path: the file's creation, `body`'s error, or the rename.
+pub fn write_atomically(
+    path: &Path,
+    body: impl FnOnce(&mut BufWriter<File>) -> Result<(), image::ImageError>,
+) -> Result<(), WriteError> {
+    let display = path.display().to_string();
+    let io = |source| WriteError::Io {
+        path: display.clone(),
+        source,
+    };
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map_or("out".into(), |n| n.to_string_lossy().into_owned());
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let result = File::create(&tmp)
+        .map_err(image::ImageError::IoError)
+        .and_then(|file| {
+            let mut w = BufWriter::new(file);
+            body(&mut w)?;
+            w.into_inner()
+                .map_err(|e| image::ImageError::IoError(e.into_error()))?
+                .sync_all()
+                .map_err(image::ImageError::IoError)
+        });
+    if let Err(source) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(match source {
+            image::ImageError::IoError(e) => io(e),
+            other => WriteError::Encode {
+                path: display,
+                source: other,
+            },
+        });
+    }
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io(e)
+    })
 }
 
 /// The frame as the tiles render it: tile after tile, each a `TILE_SIZE x TILE_SIZE` block

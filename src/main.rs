@@ -1,10 +1,13 @@
-//! The `specula` command line: `render` (and, later, `explain` and `diagram`).
+//! The `specula` command line: `render`, `explain` and `diagram`.
 //!
-//! Exit codes: 0 on success, 2 for bad input (scene, mesh, options), 1 when the output
-//! cannot be written. Errors are one paragraph on stderr; no backtraces.
+//! Unix manners: standard output carries only data (`--json` lines, `explain`'s text, or the
+//! PNG itself with `-o -`); the summary, the progress bar and errors go to standard error,
+//! and `--quiet` silences all but errors. Exit codes: 0 on success, 2 for bad input (scene,
+//! mesh, options, command line), 1 when the output cannot be written. Every error is one
+//! paragraph on stderr starting `specula: error:`; no backtraces.
 #![forbid(unsafe_code)]
 
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -14,7 +17,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use specula::diagram::{DiagramError, DiagramSpec, render_png, render_svg};
 use specula::draw::VectorKind;
 use specula::explain::explain;
-use specula::framebuffer::Framebuffer;
+use specula::framebuffer::{Framebuffer, write_atomically};
 use specula::overlay::draw_overlays;
 use specula::render::{Frame, Isa, RenderOptions, Renderer, StageTimes, prepare};
 use specula::scene::Scene;
@@ -29,6 +32,9 @@ use specula::shade::Kernel;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Print nothing but data and errors: no summary, no progress bar.
+    #[arg(short, long, global = true)]
+    quiet: bool,
 }
 
 #[derive(Subcommand)]
@@ -67,9 +73,9 @@ struct ExplainArgs {
 
 #[derive(clap::Args)]
 struct DiagramArgs {
-    /// Output PNG.
+    /// Output PNG (`-` for standard output).
     #[arg(short, long, value_name = "fig.png")]
-    output: PathBuf,
+    output: Option<PathBuf>,
     /// Angle of l from n in degrees, positive to the left.
     #[arg(
         long,
@@ -90,7 +96,7 @@ struct DiagramArgs {
     /// Figure size in pixels, as W,H.
     #[arg(long, value_name = "W,H", default_value = "800,600", value_parser = parse_pair::<u32>)]
     size: (u32, u32),
-    /// Also write the same figure as SVG.
+    /// Write the same figure as SVG (`-` for standard output).
     #[arg(long, value_name = "fig.svg")]
     svg: Option<PathBuf>,
     /// Add the relations with the figure's numbers filled in.
@@ -146,7 +152,7 @@ enum KernelArg {
 struct RenderArgs {
     /// Scene file (TOML, scene format v1). Without it, the embedded default scene.
     scene: Option<PathBuf>,
-    /// Output PNG.
+    /// Output PNG (`-` for standard output).
     #[arg(short, long, value_name = "OUT.png")]
     output: PathBuf,
     /// Override the image width.
@@ -164,7 +170,7 @@ struct RenderArgs {
     /// Render the frame N times after one warm-up and report the times.
     #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=100_000))]
     frames: u32,
-    /// Print one JSON line of figures instead of the summary.
+    /// Print one JSON line of figures on standard output instead of the summary.
     #[arg(long)]
     json: bool,
     /// Rasterize the inner faces of solids (built-in spheres, tori, cubes, capped cylinders)
@@ -201,14 +207,22 @@ fn main() -> ExitCode {
     }));
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
+        Err(e) if e.use_stderr() => {
+            // clap's own message, in the style of specula's: `specula: error: ...`.
+            let text = e.render().to_string();
+            let text = text.strip_prefix("error: ").unwrap_or(&text);
+            eprint!("specula: error: {text}");
+            return ExitCode::from(2);
+        }
         Err(e) => {
-            let code = if e.use_stderr() { 2 } else { 0 };
+            // --help and --version, on stdout.
             let _ = e.print();
-            return ExitCode::from(code);
+            return ExitCode::SUCCESS;
         }
     };
+    let quiet = cli.quiet;
     let result = match cli.command {
-        Command::Render(args) => run_render(&args),
+        Command::Render(args) => run_render(&args, quiet),
         Command::Explain(args) => run_explain(&args),
         Command::Diagram(args) => run_diagram(&args),
     };
@@ -244,11 +258,39 @@ fn thread_pool(threads: Option<u16>) -> Result<rayon::ThreadPool, Failure> {
         .map_err(|e| Failure::output(format!("cannot start worker threads: {e}")))
 }
 
+/// `-` as an output path: standard output.
+fn is_stdout(path: &Path) -> bool {
+    path.as_os_str() == "-"
+}
+
+/// Writes `bytes` of a format to `path`, atomically ([`write_atomically`]), or to standard
+/// output for `-`.
+fn write_output(
+    path: &Path,
+    body: impl FnOnce(&mut dyn Write) -> Result<(), image::ImageError>,
+) -> Result<(), Failure> {
+    if is_stdout(path) {
+        let mut out = std::io::stdout().lock();
+        match body(&mut out).and_then(|()| out.flush().map_err(image::ImageError::IoError)) {
+            // The reader closed the pipe (`| head`): it has what it wanted, as for cat.
+            Err(image::ImageError::IoError(e)) if e.kind() == std::io::ErrorKind::BrokenPipe => {
+                Ok(())
+            }
+            r => r.map_err(|e| Failure::output(format!("cannot write to standard output: {e}"))),
+        }
+    } else {
+        write_atomically(path, |w| body(w)).map_err(Failure::output)
+    }
+}
+
 /// Checks an output path before any work is done, so that a long render does not end in an
 /// error, and a command with two outputs does not write one of them: not a directory, in a
 /// directory that exists, and named `.ext` if it has an extension (specula writes only that
 /// format, whatever the name says).
 fn check_output_path(path: &Path, ext: &str) -> Result<(), Failure> {
+    if is_stdout(path) {
+        return Ok(());
+    }
     let shown = path.display();
     if path.is_dir() {
         return Err(Failure::input(format!(
@@ -291,15 +333,20 @@ fn median(v: &mut [f64]) -> f64 {
     }
 }
 
-fn run_render(args: &RenderArgs) -> Result<(), Failure> {
+fn run_render(args: &RenderArgs, quiet: bool) -> Result<(), Failure> {
     check_output_path(&args.output, "png")?;
+    if args.json && is_stdout(&args.output) {
+        return Err(Failure::input(
+            "-o - and --json both write to standard output; expected one of them (write the PNG to a file, or drop --json)",
+        ));
+    }
     let mut scene = load_scene(args.scene.as_deref(), args.width, args.height)?;
     scene.skip_hidden_faces = !args.draw_hidden_faces;
     let pool = thread_pool(args.threads)?;
     let kernel = kernel_of(args.kernel);
     let tiles_done = AtomicUsize::new(0);
     let finished = AtomicBool::new(false);
-    let show_progress = std::io::stdout().is_terminal() && !args.json;
+    let show_progress = std::io::stderr().is_terminal() && !quiet;
     let timed_frames = if args.frames > 1 || args.json {
         args.frames
     } else {
@@ -343,14 +390,12 @@ fn run_render(args: &RenderArgs) -> Result<(), Failure> {
         draw_overlays(&scene, &prepared, kernel, &mut image)
             .map_err(|e| Failure::input(format!("{}: {e}", scene.name)))?;
     }
-    image.write_png(&args.output).map_err(Failure::output)?;
+    write_output(&args.output, |w| image.encode_png(w))?;
+    let threads = pool.current_num_threads();
     if args.json {
-        println!(
-            "{}",
-            json_line(&scene, &frame, &times, pool.current_num_threads(), kernel)
-        );
-    } else {
-        print_summary(&scene, &frame, &args.output, pool.current_num_threads());
+        println!("{}", json_line(&scene, &frame, &times, threads, kernel));
+    } else if !quiet {
+        eprintln!("{}", summary(&scene, &frame, &times, &args.output, threads));
     }
     Ok(())
 }
@@ -383,8 +428,24 @@ fn run_explain(args: &ExplainArgs) -> Result<(), Failure> {
 }
 
 fn run_diagram(args: &DiagramArgs) -> Result<(), Failure> {
-    check_output_path(&args.output, "png")?;
-    if let Some(svg) = &args.svg {
+    let (png_out, svg_out) = (args.output.as_deref(), args.svg.as_deref());
+    match (png_out, svg_out) {
+        (None, None) => {
+            return Err(Failure::input(
+                "no output: expected -o fig.png, --svg fig.svg, or both",
+            ));
+        }
+        (Some(a), Some(b)) if is_stdout(a) && is_stdout(b) => {
+            return Err(Failure::input(
+                "-o - and --svg - both write to standard output; expected at most one of them",
+            ));
+        }
+        _ => {}
+    }
+    if let Some(png) = png_out {
+        check_output_path(png, "png")?;
+    }
+    if let Some(svg) = svg_out {
         check_output_path(svg, "svg")?;
     }
     let vectors = args
@@ -424,31 +485,69 @@ fn run_diagram(args: &DiagramArgs) -> Result<(), Failure> {
         };
         Failure::input(format!("{flag}: {e}"))
     })?;
-    let pixmap = render_png(&spec).map_err(Failure::input)?;
-    let svg = match &args.svg {
+    // Both figures are drawn before either is written, so a failure writes neither.
+    let image = match png_out {
+        Some(_) => {
+            let pixmap = render_png(&spec).map_err(Failure::input)?;
+            let mut image =
+                Framebuffer::filled(pixmap.width() as usize, pixmap.height() as usize, [0; 3]);
+            for (dst, px) in image.pixels_mut().chunks_exact_mut(3).zip(pixmap.pixels()) {
+                let c = px.demultiply();
+                dst.copy_from_slice(&[c.red(), c.green(), c.blue()]);
+            }
+            Some(image)
+        }
+        None => None,
+    };
+    let svg = match svg_out {
         Some(_) => Some(render_svg(&spec).map_err(Failure::input)?),
         None => None,
     };
-    let mut image = Framebuffer::filled(pixmap.width() as usize, pixmap.height() as usize, [0; 3]);
-    for (dst, px) in image.pixels_mut().chunks_exact_mut(3).zip(pixmap.pixels()) {
-        let c = px.demultiply();
-        dst.copy_from_slice(&[c.red(), c.green(), c.blue()]);
+    if let (Some(path), Some(image)) = (png_out, image) {
+        write_output(path, |w| image.encode_png(w))?;
     }
-    image.write_png(&args.output).map_err(Failure::output)?;
-    if let (Some(path), Some(svg)) = (&args.svg, svg) {
-        std::fs::write(path, svg)
-            .map_err(|e| Failure::output(format!("cannot write {}: {e}", path.display())))?;
+    if let (Some(path), Some(svg)) = (svg_out, svg) {
+        write_output(path, |w| {
+            w.write_all(svg.as_bytes())
+                .map_err(image::ImageError::IoError)
+        })?;
     }
     Ok(())
 }
 
-fn print_summary(scene: &Scene, frame: &Frame, out: &Path, threads: usize) {
+/// The one-line summary of a render: what was drawn, and its times. With timed frames
+/// (`--frames N`) the times are the medians over those frames, with the fastest frame's
+/// total; otherwise the one frame's.
+fn summary(
+    scene: &Scene,
+    frame: &Frame,
+    times: &[StageTimes],
+    out: &Path,
+    threads: usize,
+) -> String {
     let s = &frame.stats;
-    let t = &s.times;
-    println!(
+    let one = [s.times];
+    let times = if times.is_empty() { &one[..] } else { times };
+    let stage = |f: fn(&StageTimes) -> Duration| stage_median(times, f);
+    let total = if times.len() > 1 {
+        format!(
+            "total {:.1} ms median, {:.1} ms min over {} frames",
+            stage(|t| t.total),
+            min_total(times),
+            times.len()
+        )
+    } else {
+        format!("total {:.1} ms", stage(|t| t.total))
+    };
+    let shown = if is_stdout(out) {
+        "standard output".to_string()
+    } else {
+        out.display().to_string()
+    };
+    format!(
         "{} {}x{}: {} triangles in, {} drawn ({} culled, {} hidden, {} outside, {} degenerate), {} pixels shaded; \
          vertex {:.1} ms, setup+bin {:.1} ms, raster {:.1} ms, shade {:.1} ms (cpu, {:.1} ms wall), \
-         compose {:.1} ms, total {:.1} ms on {} threads -> {}",
+         compose {:.1} ms, {total} on {threads} thread{} -> {shown}",
         scene.name,
         frame.image.grid().width,
         frame.image.grid().height,
@@ -459,16 +558,29 @@ fn print_summary(scene: &Scene, frame: &Frame, out: &Path, threads: usize) {
         s.setup.outside,
         s.setup.degenerate,
         s.pixels_shaded,
-        ms(t.vertex),
-        ms(t.setup),
-        ms(t.raster),
-        ms(t.shade),
-        ms(t.tiles),
-        ms(t.compose),
-        ms(t.total),
-        threads,
-        out.display()
-    );
+        stage(|t| t.vertex),
+        stage(|t| t.setup),
+        stage(|t| t.raster),
+        stage(|t| t.shade),
+        stage(|t| t.tiles),
+        stage(|t| t.compose),
+        if threads == 1 { "" } else { "s" },
+    )
+}
+
+/// The median over frames of one stage's time, in milliseconds.
+fn stage_median(times: &[StageTimes], f: fn(&StageTimes) -> Duration) -> f64 {
+    let mut v: Vec<f64> = times.iter().map(|t| ms(f(t))).collect();
+    median(&mut v)
+}
+
+/// The fastest frame's total, in milliseconds (0 without frames).
+fn min_total(times: &[StageTimes]) -> f64 {
+    let min = times
+        .iter()
+        .map(|t| ms(t.total))
+        .fold(f64::INFINITY, f64::min);
+    if min.is_finite() { min } else { 0.0 }
 }
 
 fn json_line(
@@ -478,12 +590,7 @@ fn json_line(
     threads: usize,
     kernel: Kernel,
 ) -> String {
-    let stage = |f: fn(&StageTimes) -> Duration| {
-        let mut v: Vec<f64> = times.iter().map(|t| ms(f(t))).collect();
-        median(&mut v)
-    };
-    let mut total: Vec<f64> = times.iter().map(|t| ms(t.total)).collect();
-    let min = total.iter().copied().fold(f64::INFINITY, f64::min);
+    let stage = |f: fn(&StageTimes) -> Duration| stage_median(times, f);
     let value = serde_json::json!({
         "renderer": "specula",
         "scene": scene.name,
@@ -497,8 +604,8 @@ fn json_line(
         "threads": threads,
         "kernel": kernel.name(),
         "simd_lanes": kernel.lanes(),
-        "ms_per_frame_median": median(&mut total),
-        "ms_per_frame_min": if min.is_finite() { min } else { 0.0 },
+        "ms_per_frame_median": stage(|t| t.total),
+        "ms_per_frame_min": min_total(times),
         "stages_ms_median": {
             "vertex": stage(|t| t.vertex),
             "setup_bin": stage(|t| t.setup),

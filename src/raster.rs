@@ -23,8 +23,8 @@ use crate::bin::TILE_SIZE;
 use crate::camera::EyeRays;
 use crate::fixed::{FIXED_HALF, FIXED_ONE};
 use crate::setup::{
-    LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, ShadeTri, VertexSource, is_top_left,
-    raster_tri_to_dwords,
+    LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, ShadeTri, VertexAttributes, VertexSource,
+    is_top_left, raster_tri_to_dwords,
 };
 use crate::simd::{EdgeBlock, F32x8, LANES, Mask8, Vec3x8, depth_test8, lanes_not_equal};
 
@@ -835,7 +835,18 @@ impl SurfaceSource<'_> {
             out: &mut ShadeTri,
         ) {
             let [r0, r1, r2] = tri.verts;
-            let at = |r| v.attributes(chunk, r, with_a);
+            // Gouraud (`with_a`, no rays): `a` holds the front colors, `b` the back colors; a
+            // back face shows its back colors, as GL_LIGHT_MODEL_TWO_SIDE picks the
+            // interpolated color by the face's facing.
+            let back_colors = with_a && tri.is_back();
+            let at = |r| {
+                let q = v.attributes(chunk, r, with_a);
+                if back_colors {
+                    VertexAttributes { a: q.b, ..q }
+                } else {
+                    q
+                }
+            };
             let t = ShadeTri::new(tri, [at(r0), at(r1), at(r2)], with_a);
             if with_a {
                 *out = t;

@@ -148,6 +148,12 @@ pub struct SurfaceHit {
     pub n: Vec3,
     /// Screen depth in `[0, 1]`.
     pub depth: f32,
+    /// The input triangle's vertices, as indices into [`Prepared::vertices`].
+    pub vertices: [usize; 3],
+    /// The perspective-correct weights of those vertices at the pixel center: the
+    /// barycentric coordinates of `p` in the input triangle (summing to 1). Gouraud shading
+    /// interpolates the vertex colors with them.
+    pub weights: [f32; 3],
 }
 
 /// What a pixel of the render is: its written 8-bit value and the surface seen there.
@@ -157,6 +163,19 @@ pub struct Probe {
     pub rgb8: [u8; 3],
     /// `None` for a background pixel.
     pub surface: Option<SurfaceHit>,
+}
+
+/// The barycentric coordinates of `p` (projected onto the triangle's plane) in triangle `w`:
+/// `w[0]` at `[1, 0, 0]`, summing to 1. `[1, 0, 0]` for a degenerate triangle.
+fn barycentric(w: [Vec3; 3], p: Vec3) -> [f32; 3] {
+    let cross = (w[1] - w[0]).cross(w[2] - w[0]);
+    let area = cross.length_squared();
+    if area == 0.0 || !area.is_finite() {
+        return [1.0, 0.0, 0.0];
+    }
+    let b1 = (p - w[0]).cross(w[2] - w[0]).dot(cross) / area;
+    let b2 = (w[1] - w[0]).cross(p - w[0]).dot(cross) / area;
+    [1.0 - b1 - b2, b1, b2]
 }
 
 /// First global triangle index of each object, plus the total.
@@ -223,7 +242,8 @@ impl Prepared {
         } else {
             Facing::Front
         };
-        // The input triangle's world vertices.
+        let vertices = self.input_vertices(face, object);
+        let world = vertices.map(|i| self.vertices.world[i]);
         let (p, n) = match self.mode {
             ShadingMode::Phong => {
                 // The position as the render finds it (see `EyeRays`).
@@ -235,13 +255,17 @@ impl Prepared {
                 )
             }
             ShadingMode::Gouraud | ShadingMode::Flat => {
-                let ndc = Vec3::new(
-                    px / self.grid.width as f32 * 2.0 - 1.0,
-                    1.0 - py / self.grid.height as f32 * 2.0,
-                    depth * 2.0 - 1.0,
-                );
-                let p = self.view_projection.inverse().project_point3(ndc);
-                (p, self.input_normal(face, object, p))
+                // Where the pixel's ray meets the input triangle's plane (the depth
+                // buffer's point if the ray runs along the plane).
+                let p = self.rays.hit_plane(px, py, world).unwrap_or_else(|| {
+                    let ndc = Vec3::new(
+                        px / self.grid.width as f32 * 2.0 - 1.0,
+                        1.0 - py / self.grid.height as f32 * 2.0,
+                        depth * 2.0 - 1.0,
+                    );
+                    self.view_projection.inverse().project_point3(ndc)
+                });
+                (p, self.input_normal(vertices, object, p))
             }
         };
         Some(Probe {
@@ -253,28 +277,23 @@ impl Prepared {
                 p,
                 n,
                 depth,
+                vertices,
+                weights: barycentric(world, p),
             }),
         })
     }
 
-    /// The world vertex indices of input triangle `face` of `object`.
-    fn input_vertices(
-        &self,
-        face: usize,
-        object: usize,
-        scene_triangles: &[[u32; 3]],
-    ) -> [usize; 3] {
+    /// The world vertex indices of input triangle `face` (a global triangle index) of
+    /// `object`.
+    fn input_vertices(&self, face: usize, object: usize) -> [usize; 3] {
         let base = self.vertices.object_start[object];
-        scene_triangles[face - self.triangle_starts[object]].map(|i| base + i as usize)
+        self.meshes[object].triangles[face - self.triangle_starts[object]]
+            .map(|i| base + i as usize)
     }
 
     /// The normal a Gouraud or flat pixel stands for at `p`: flat, the face normal; Gouraud,
     /// the vertex normals interpolated with `p`'s barycentric weights.
-    fn input_normal(&self, face: usize, object: usize, p: Vec3) -> Vec3 {
-        let Some(mesh) = self.meshes.get(object) else {
-            return Vec3::ZERO;
-        };
-        let v = self.input_vertices(face, object, &mesh.triangles);
+    fn input_normal(&self, v: [usize; 3], object: usize, p: Vec3) -> Vec3 {
         let w = v.map(|i| self.vertices.world[i]);
         let cross = (w[1] - w[0]).cross(w[2] - w[0]);
         let face_n = cross.normalize_or_zero()
@@ -285,13 +304,10 @@ impl Prepared {
         if self.mode == ShadingMode::Flat {
             return face_n;
         }
-        let area = cross.length_squared();
-        if area == 0.0 {
+        if cross.length_squared() == 0.0 {
             return face_n;
         }
-        let b1 = (p - w[0]).cross(w[2] - w[0]).dot(cross) / area;
-        let b2 = (w[1] - w[0]).cross(p - w[0]).dot(cross) / area;
-        let b0 = 1.0 - b1 - b2;
+        let [b0, b1, b2] = barycentric(w, p);
         (self.vertices.normal[v[0]] * b0
             + self.vertices.normal[v[1]] * b1
             + self.vertices.normal[v[2]] * b2)

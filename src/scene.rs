@@ -261,7 +261,9 @@ impl Scene {
         self.objects.iter().map(|o| o.mesh.triangle_count()).sum()
     }
 
-    /// Changes the image size (the projection follows the new aspect ratio).
+    /// Changes the image size (the projection follows the new aspect ratio). Overlays given
+    /// by pixel move to the pixel that sees the same surface point, and their arrows scale
+    /// with the image height.
     pub fn set_size(&mut self, width: Option<u32>, height: Option<u32>) -> Result<(), SceneError> {
         for (key, value) in [("--width", width), ("--height", height)] {
             if let Some(v) = value
@@ -273,8 +275,44 @@ impl Scene {
                 });
             }
         }
-        self.image.width = width.unwrap_or(self.image.width);
-        self.image.height = height.unwrap_or(self.image.height);
+        let (w0, h0) = (self.image.width, self.image.height);
+        let (w1, h1) = (width.unwrap_or(w0), height.unwrap_or(h0));
+        // The camera keeps its vertical field of view, so a world point's offset from the
+        // image center scales with the height: an overlay's pixel moves to the pixel that sees
+        // the same point, and its arrows keep their length relative to the surface.
+        let scale = f64::from(h1) / f64::from(h0);
+        let map = |c: u32, old: u32, new: u32| {
+            let moved = ((f64::from(c) + 0.5 - f64::from(old) / 2.0) * scale
+                + f64::from(new) / 2.0)
+                .floor();
+            (0.0..f64::from(new))
+                .contains(&moved)
+                .then_some(moved as u32)
+        };
+        let mut moved = Vec::with_capacity(self.overlays.len());
+        for (i, overlay) in self.overlays.iter().enumerate() {
+            moved.push(match overlay.at {
+                OverlayAt::Pixel([x, y]) => match (map(x, w0, w1), map(y, h0, h1)) {
+                    (Some(x), Some(y)) => OverlayAt::Pixel([x, y]),
+                    _ => {
+                        return Err(SceneError::Option {
+                            option: "--width/--height".into(),
+                            message: format!(
+                                "{}: at {w1}x{h1}, overlays[{i}].pixel [{x}, {y}] (of the scene's {w0}x{h0} image) sees a point outside the image; expected a size whose image keeps it in view",
+                                self.name
+                            ),
+                        });
+                    }
+                },
+                at @ OverlayAt::Point(_) => at,
+            });
+        }
+        for (overlay, at) in self.overlays.iter_mut().zip(moved) {
+            overlay.at = at;
+            overlay.length *= scale as f32;
+        }
+        self.image.width = w1;
+        self.image.height = h1;
         Ok(())
     }
 }

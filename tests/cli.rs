@@ -5,7 +5,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{specula, stderr, temp_dir, write};
+use common::{specula, specula_ok, stderr, temp_dir, write};
 
 const OK_SCENE: &str = "[image]\nwidth = 32\nheight = 24\n[[lights]]\nposition = [1.0, 2.0, 3.0]\n\
                         [[objects]]\nmesh = { sphere = { radius = 1.0, slices = 8, stacks = 4 } }\n";
@@ -22,7 +22,11 @@ fn render_writes_a_png_and_prints_a_summary() {
         out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let summary = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.stdout.is_empty(),
+        "the summary is not data: it goes to stderr"
+    );
+    let summary = stderr(&o);
     assert_eq!(summary.lines().count(), 1, "one line: {summary}");
     assert!(
         summary.contains("48 triangles in") && summary.contains("pixels shaded"),
@@ -358,7 +362,7 @@ fn bad_options_exit_with_2() {
 }
 
 #[test]
-fn overlays_outside_the_overridden_image_or_on_the_background_name_the_scene() {
+fn overlays_move_with_the_overridden_size_and_errors_name_the_scene() {
     let dir = temp_dir("cli-overlay-size");
     let scene = write(
         &dir,
@@ -368,24 +372,47 @@ fn overlays_outside_the_overridden_image_or_on_the_background_name_the_scene() {
     let out = dir.join("o.png");
     let (scene, out_path) = (scene.to_str().unwrap(), out.to_str().unwrap());
     // At the scene's own 32x24 the first overlay (the sphere's center) is valid and the
-    // second (a corner) shows the background; at 16x12 the first is outside the image.
+    // second (a corner) shows the background. At 16x12 both move with the image: the first
+    // to the sphere's center (8, 6), the second to the corner, still background. At 8x24
+    // the field of view keeps its height, so the corner's point leaves the narrower image.
     for (size, expect) in [
-        (None, vec!["ov.toml: ", "overlays[1]", "background"]),
+        (vec![], vec!["ov.toml: ", "overlays[1]", "background"]),
         (
-            Some(["--width", "16", "--height", "12"]),
+            vec!["--width", "16", "--height", "12"],
+            vec!["ov.toml: ", "overlays[1]", "pixel (0, 0)", "background"],
+        ),
+        (
+            vec!["--width", "8"],
             vec![
                 "ov.toml: ",
-                "overlays[0].pixel",
-                "[16, 12]",
-                "outside the 16x12 image",
+                "overlays[1].pixel [0, 0]",
+                "outside the image",
+                "8x24",
             ],
         ),
     ] {
         let mut args = vec!["render", scene, "-o", out_path];
-        args.extend(size.iter().flatten());
+        args.extend(&size);
         assert_fails(&args, 2, &expect);
         assert!(!out.exists(), "{args:?}");
     }
+    // With the corner's overlay gone, the scaled image draws the first one.
+    let one = write(
+        &dir,
+        "one.toml",
+        &format!("{OK_SCENE}[[overlays]]\npixel = [16, 12]\n"),
+    );
+    let o = specula(&[
+        "render",
+        one.to_str().unwrap(),
+        "-o",
+        out_path,
+        "--width",
+        "64",
+        "--height",
+        "48",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
     std::fs::remove_dir_all(dir).unwrap();
 }
 
@@ -513,5 +540,121 @@ fn output_paths_are_checked_before_any_work() {
         let img = image::load_from_memory(&std::fs::read(&out).unwrap()).unwrap();
         assert_eq!(img.to_rgb8().dimensions(), (32, 24));
     }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn standard_output_carries_only_data_and_quiet_silences_the_summary() {
+    let dir = temp_dir("cli-stdout");
+    let scene = write(&dir, "s.toml", OK_SCENE);
+    let (scene, file) = (scene.to_str().unwrap(), dir.join("f.png"));
+    // `-o -`: the PNG on stdout, the same bytes as the file; the summary on stderr.
+    let piped = specula_ok(&["render", scene, "-o", "-", "--threads", "1"]);
+    let to_file = specula_ok(&[
+        "render",
+        scene,
+        "-o",
+        file.to_str().unwrap(),
+        "--threads",
+        "1",
+    ]);
+    assert!(piped.stdout.starts_with(b"\x89PNG\r\n\x1a\n"));
+    assert_eq!(piped.stdout, std::fs::read(&file).unwrap());
+    assert!(
+        stderr(&piped).contains("-> standard output"),
+        "{}",
+        stderr(&piped)
+    );
+    assert!(to_file.stdout.is_empty());
+    // One thread is "1 thread".
+    assert!(
+        stderr(&to_file).contains("on 1 thread ->"),
+        "{}",
+        stderr(&to_file)
+    );
+    // --quiet: nothing on stderr, the same image.
+    let quiet = specula_ok(&["render", scene, "-o", "-", "--threads", "1", "--quiet"]);
+    assert!(quiet.stderr.is_empty(), "{}", stderr(&quiet));
+    assert_eq!(quiet.stdout, piped.stdout);
+    // explain prints its data on stdout, nothing on stderr.
+    let e = specula_ok(&["explain", scene, "--pixel", "16,12", "-q"]);
+    assert!(String::from_utf8_lossy(&e.stdout).contains("rgb8 = "));
+    assert!(e.stderr.is_empty());
+    // The PNG and the JSON line cannot share stdout.
+    assert_fails(
+        &["render", scene, "-o", "-", "--json"],
+        2,
+        &["-o -", "--json"],
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn timed_frames_report_the_median_and_the_minimum() {
+    let dir = temp_dir("cli-frames-summary");
+    let scene = write(&dir, "s.toml", OK_SCENE);
+    let out = dir.join("o.png");
+    let o = specula_ok(&[
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--frames",
+        "4",
+        "--threads",
+        "2",
+    ]);
+    let err = stderr(&o);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("ms median, ") && err.contains("ms min over 4 frames on 2 threads"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn command_line_errors_share_one_style_and_exit_code() {
+    for args in [
+        &["render", "--bogus"][..],
+        &["render"][..],
+        &["explain", "--pixel", "a,b"][..],
+        &["frobnicate"][..],
+    ] {
+        let o = specula(args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.starts_with("specula: error: "), "{args:?}: {err}");
+        assert!(o.stdout.is_empty(), "{args:?}");
+    }
+    // --help is data, on stdout, exit 0.
+    let help = specula_ok(&["render", "--help"]);
+    assert!(String::from_utf8_lossy(&help.stdout).contains("--quiet"));
+}
+
+#[test]
+fn diagram_writes_svg_alone_or_png_to_standard_output() {
+    let dir = temp_dir("cli-diagram-outputs");
+    let svg = dir.join("fig.svg");
+    let o = specula_ok(&["diagram", "--svg", svg.to_str().unwrap()]);
+    assert!(o.stdout.is_empty());
+    assert!(std::fs::read_to_string(&svg).unwrap().starts_with("<svg"));
+    let png = dir.join("fig.png");
+    specula_ok(&["diagram", "-o", png.to_str().unwrap()]);
+    let piped = specula_ok(&["diagram", "-o", "-"]);
+    assert_eq!(piped.stdout, std::fs::read(&png).unwrap());
+    assert_fails(&["diagram"], 2, &["-o fig.png", "--svg fig.svg"]);
+    assert_fails(
+        &["diagram", "-o", "-", "--svg", "-"],
+        2,
+        &["standard output"],
+    );
+    // No temporary file is left behind.
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .filter(|n| n.to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
     std::fs::remove_dir_all(dir).unwrap();
 }
