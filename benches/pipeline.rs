@@ -13,12 +13,13 @@ use std::path::Path;
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use specula::raster::{PlaneCache, TileBuffers};
+use specula::pipeline::raster::TileBuffers;
+use specula::pipeline::resolve::PlaneCache;
+use specula::render::Kernel;
 use specula::render::{
     Isa, RenderOptions, Renderer, StageTimes, prepare, setup_stage, vertex_stage,
 };
 use specula::scene::Scene;
-use specula::shade::Kernel;
 
 fn load(name: &str) -> Scene {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -103,7 +104,7 @@ fn shade_frame(c: &mut Criterion) {
     g.throughput(Throughput::Elements(
         (prepared.grid.width * prepared.grid.height) as u64,
     ));
-    let mut rgb = vec![0u32; specula::raster::TILE_PIXELS];
+    let mut rgb = vec![0u32; specula::pipeline::raster::TILE_PIXELS];
     let mut cache = PlaneCache::new();
     for (id, kernel) in [
         ("scalar", Kernel::Scalar),

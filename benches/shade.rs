@@ -6,8 +6,9 @@
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use glam::Vec3;
 use specula::lighting::{Light, LightModel, LightSource, Lighting, Material, MaterialPair, Viewer};
-use specula::raster::Segment;
-use specula::shade::{Kernel, ShadeContext};
+use specula::pipeline::resolve::Segment;
+use specula::pipeline::shade::ShadeContext;
+use specula::render::Kernel;
 use specula::simd::{LANES, Vec3x8};
 
 /// `count` attenuated point lights around the scene, like the perf scenes' four.

@@ -14,9 +14,9 @@ use std::path::Path;
 use specula::diagram::{DiagramSpec, render_png, render_svg};
 use specula::framebuffer::Framebuffer;
 use specula::overlay::draw_overlays;
+use specula::render::Kernel;
 use specula::render::{RenderOptions, StageTimes, prepare, render};
 use specula::scene::Scene;
-use specula::shade::Kernel;
 
 fn save_pixmap(pixmap: &tiny_skia::Pixmap, path: &Path) -> Result<(), Box<dyn std::error::Error>> {
     let mut image = Framebuffer::filled(pixmap.width() as usize, pixmap.height() as usize, [0; 3]);

@@ -38,15 +38,27 @@
 //!
 //! ## Where to start
 //!
-//! - [`vectors`]: `reflect`, `halfway`, `refract`.
-//! - [`normals`]: normals by cross product, least-squares plane fit, gradient of an implicit
-//!   surface, `du x dv` of a parametric one, and smooth vertex normals.
-//! - [`lighting`]: materials, lights, the light model and the reference [`lighting::shade`].
-//! - [`mesh`]: indexed triangle meshes from Wavefront OBJ files and built-in generators,
-//!   polygon triangulation, and the `normals = "auto" | "smooth" | "flat"` modes.
-//! - [`diagram`]: the 2D textbook figure of `n`, `l`, `v`, `r`, `h`, `t` and their angles,
-//!   computed by [`vectors`], drawn with [`draw`] (figures as PNG and SVG from one list of
-//!   items) and the embedded font of [`font`].
+//! The code is grouped by what it is, and each folder lists its files in the order a
+//! triangle meets them:
+//!
+//! - **The model** (`src/model/`): the equation, scalar, exactly as taught.
+//!   [`vectors`] (`reflect`, `halfway`, `refract`), [`normals`] (cross product,
+//!   least-squares plane of a polygon, gradient of an implicit surface, `du x dv` of a
+//!   parametric one, smooth vertex normals), [`lighting`] (materials, lights, the light model
+//!   and the reference [`lighting::shade`]), and [`color`] (quantization to 8 bits).
+//! - **The scene** ([`scene`], `src/scene/`): the camera, the meshes ([`mesh`]: OBJ files and
+//!   generators), the scene file's types and their parser.
+//! - **SIMD** (`src/simd/`): the lane types the kernels are written in, run-time CPU
+//!   detection, and every `unsafe` block.
+//! - **The pipeline** (`src/pipeline/`), in frame order: fixed-point coordinates and the
+//!   tile grid, then vertex -> clip -> setup (and binning) -> raster -> resolve -> shade ->
+//!   framebuffer, driven by [`render`].
+//! - **Teaching** (`src/teach/`): [`explain`] (every term at one pixel), [`overlay`] (the
+//!   vectors drawn on a render) and [`diagram`] (the textbook figure), drawn with the
+//!   figure primitives and the embedded font.
+//!
+//! Imports run one way, down this list and down each folder's list; `.ci/check_layers.py`
+//! fails on a wrong-way import or a cycle.
 //!
 //! ```
 //! use glam::Vec3;
@@ -61,33 +73,26 @@
 //!
 //! ## Unsafe code
 //!
-//! Denied crate-wide, allowed in exactly three blocks, each with its `SAFETY` argument and a
-//! test: the entry into the AVX-512 kernel ([`shade16`]) after run-time detection, the entry
-//! into the AVX-512 compilation of the tile stages after the same detection
-//! ([`render::Isa`]), and the cache prefetch of set-up triangles in the rasterizer
-//! ([`raster`]). All three are measured wins (BENCHMARKS.md).
+//! Denied crate-wide, allowed only inside `src/simd/`, in blocks each with its `SAFETY`
+//! argument and a test: the entries into AVX-512 code after run-time detection (the 16-lane
+//! kernel and the AVX-512 compilation of the tile stages), and the cache prefetch of set-up
+//! triangles. Each is a measured win (`docs/decisions.md`).
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
-pub mod bin;
-pub mod camera;
-pub mod clip;
-pub mod diagram;
-pub mod draw;
-pub mod explain;
-pub mod fixed;
-pub mod font;
-pub mod framebuffer;
-pub mod lighting;
-pub mod mesh;
-pub mod normals;
-pub mod overlay;
-pub mod raster;
-pub mod render;
+#[cfg(test)]
+mod test_support;
+mod model;
 pub mod scene;
-pub mod setup;
-pub mod shade;
-pub mod shade16;
+#[doc(hidden)]
 pub mod simd;
-pub mod vectors;
-pub mod vertex;
+#[doc(hidden)]
+pub mod pipeline;
+mod teach;
+
+pub use model::{color, lighting, normals, vectors};
+pub use pipeline::{framebuffer, render};
+pub use scene::mesh;
+pub use teach::{diagram, explain, overlay};
+#[doc(hidden)]
+pub use teach::{draw, font};

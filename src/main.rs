@@ -15,13 +15,14 @@ use std::time::{Duration, Instant};
 
 use clap::{Parser, Subcommand, ValueEnum};
 use specula::diagram::{DiagramError, DiagramSpec, render_png, render_svg};
-use specula::draw::VectorKind;
 use specula::explain::explain;
 use specula::framebuffer::{Framebuffer, write_atomically};
 use specula::overlay::draw_overlays;
-use specula::render::{Frame, Isa, RenderOptions, Renderer, StageTimes, prepare};
+use specula::render::{
+    Frame, Isa, Kernel, RenderOptions, Renderer, StageTimes, prepare, tile_count,
+};
 use specula::scene::Scene;
-use specula::shade::Kernel;
+use specula::vectors::VectorKind;
 
 #[derive(Parser)]
 #[command(
@@ -355,11 +356,7 @@ fn run_render(args: &RenderArgs, quiet: bool) -> Result<(), Failure> {
 
     let (frame, times) = std::thread::scope(|s| {
         if show_progress {
-            let grid = specula::bin::TileGrid::new(
-                scene.image.width as usize,
-                scene.image.height as usize,
-            );
-            let total = grid.len() * (1 + timed_frames as usize);
+            let total = tile_count(&scene) * (1 + timed_frames as usize);
             let (done, fin) = (&tiles_done, &finished);
             s.spawn(move || progress_bar(done, fin, total));
         }

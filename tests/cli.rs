@@ -92,7 +92,7 @@ fn frames_and_json_report_the_contract_keys() {
     let lanes = v["simd_lanes"].as_u64().unwrap();
     assert_eq!(
         lanes == 16,
-        specula::shade16::Avx512::detect().is_some(),
+        specula::simd::avx512::Avx512::detect().is_some(),
         "{line}"
     );
     assert!(lanes == 8 || lanes == 16, "{line}");

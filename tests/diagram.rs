@@ -9,7 +9,8 @@
 use glam::Vec2;
 use proptest::prelude::*;
 use specula::diagram::{DiagramSpec, TIR_TEXT, build, layout, render_png, render_svg, vectors_2d};
-use specula::draw::{Bounds, Dash, Figure, Item, VectorKind};
+use specula::draw::{Bounds, Dash, Figure, Item};
+use specula::vectors::VectorKind;
 use tiny_skia::{
     Color, FillRule, LineCap, LineJoin, Paint, PathBuilder, Pixmap, Stroke, StrokeDash, Transform,
 };

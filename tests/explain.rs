@@ -4,11 +4,11 @@
 mod common;
 
 use common::{channel_diff, example_scenes, render_default};
+use specula::color::quantize_rgb;
 use specula::explain::explain_prepared;
-use specula::framebuffer::quantize_rgb;
+use specula::render::Kernel;
 use specula::render::{StageTimes, prepare};
 use specula::scene::{Scene, ShadingMode};
-use specula::shade::Kernel;
 
 #[test]
 fn explain_shows_what_the_pixel_shows_in_every_mode() {

@@ -16,7 +16,7 @@ mod common;
 
 use common::{channel_diff, pixel_ray, render_default, scene};
 use glam::Vec3;
-use specula::framebuffer::quantize_rgb;
+use specula::color::quantize_rgb;
 use specula::lighting::Facing;
 use specula::scene::Scene;
 

@@ -8,10 +8,11 @@ use proptest::prelude::*;
 use specula::lighting::{
     Light, LightModel, LightSource, Lighting, Material, MaterialPair, SpecularModel, Spot, Viewer,
 };
-use specula::raster::Segment;
+use specula::pipeline::resolve::Segment;
+use specula::pipeline::shade::ShadeContext;
+use specula::render::Kernel;
 use specula::render::{Isa, RenderOptions, render};
 use specula::scene::Scene;
-use specula::shade::{Kernel, ShadeContext};
 use specula::simd::{LANES, Vec3x8};
 
 fn color() -> impl Strategy<Value = Vec3> {
@@ -124,8 +125,8 @@ fn lanes_within_one(
 ) -> Result<(), TestCaseError> {
     for i in 0..LANES {
         let (a, b) = (
-            specula::framebuffer::unpack(simd[i]),
-            specula::framebuffer::unpack(scalar[i]),
+            specula::color::unpack(simd[i]),
+            specula::color::unpack(scalar[i]),
         );
         prop_assert!(
             common::channel_diff(a, b) <= 1,

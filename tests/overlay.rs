@@ -5,12 +5,13 @@ mod common;
 
 use common::{pixel_ray, scene};
 use glam::{Vec2, Vec3};
-use specula::draw::{VectorKind, vector_color};
+use specula::draw::vector_color;
 use specula::explain::explain;
 use specula::overlay::draw_overlays;
+use specula::render::Kernel;
 use specula::render::{StageTimes, prepare};
 use specula::scene::Scene;
-use specula::shade::Kernel;
+use specula::vectors::VectorKind;
 use specula::vectors::{halfway, reflect, refract};
 
 const EYE: Vec3 = Vec3::new(0.0, 0.0, 6.0);

@@ -7,9 +7,9 @@ use common::{
     channel_diff, hit_plane, pixel_ray, render_default, render_with, scene, temp_dir, write,
 };
 use glam::Vec3;
-use specula::framebuffer::quantize_rgb;
+use specula::color::quantize_rgb;
 use specula::lighting::Facing;
-use specula::shade::Kernel;
+use specula::render::Kernel;
 
 /// Expected 8-bit color of a point on the plane y = 0 (normal +Y, front face) by the
 /// reference `shade`.
@@ -642,10 +642,11 @@ proptest::proptest! {
 /// edges and in partial tiles; the plane cache is kept across tiles as a frame keeps it.
 #[test]
 fn resolved_segments_hold_each_pixels_own_triangle() {
-    use specula::bin::TILE_SIZE;
-    use specula::raster::{PlaneCache, TileBuffers, resolve_segment, triangle};
+    use specula::pipeline::raster::{TileBuffers, triangle};
+    use specula::pipeline::resolve::{PlaneCache, resolve_segment};
+    use specula::pipeline::setup::NO_TRIANGLE;
+    use specula::pipeline::tiles::TILE_SIZE;
     use specula::render::{StageTimes, prepare};
-    use specula::setup::NO_TRIANGLE;
     use specula::simd::LANES;
     let s = scene(
         r#"

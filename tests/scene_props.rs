@@ -9,9 +9,9 @@ use std::path::Path;
 
 use proptest::prelude::*;
 use specula::overlay::draw_overlays;
+use specula::render::Kernel;
 use specula::render::{StageTimes, prepare};
 use specula::scene::Scene;
-use specula::shade::Kernel;
 
 /// Values a mutation puts in place of a number or of a whole value.
 const VALUES: [&str; 26] = [

@@ -6,9 +6,9 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 use glam::{Vec3, Vec4};
+use specula::render::Kernel;
 use specula::render::{Frame, RenderOptions, render};
 use specula::scene::Scene;
-use specula::shade::Kernel;
 
 /// Runs the `specula` binary with `args`.
 pub fn specula(args: &[&str]) -> Output {

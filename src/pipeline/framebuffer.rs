@@ -1,0 +1,266 @@
+//! The output image: 8-bit RGB rows, row 0 at the top, assembled from the tiles (quantized by
+//! [`crate::model::color`]). PNG files are written through a temporary file in the same
+//! directory and renamed into place, so a failed write never leaves a truncated image and
+//! never replaces an existing one.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+use crate::model::color::unpack;
+use crate::pipeline::tiles::{TILE_SIZE, TileGrid};
+
+/// An 8-bit RGB image, row-major, row 0 at the top.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Framebuffer {
+    width: usize,
+    height: usize,
+    pixels: Vec<u8>,
+}
+
+/// Why a PNG could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum WriteError {
+    /// The file could not be created, written or renamed.
+    #[error("cannot write {path}: {source}")]
+    Io {
+        /// The output path.
+        path: String,
+        /// The reason.
+        source: std::io::Error,
+    },
+    /// PNG encoding failed.
+    #[error("cannot encode {path} as PNG: {source}")]
+    Encode {
+        /// The output path.
+        path: String,
+        /// The encoder's reason.
+        source: image::ImageError,
+    },
+}
+
+impl Framebuffer {
+    /// An image filled with one color.
+    #[must_use]
+    pub fn filled(width: usize, height: usize, rgb: [u8; 3]) -> Self {
+        Self {
+            width,
+            height,
+            pixels: rgb.repeat(width * height),
+        }
+    }
+
+    /// Width in pixels.
+    #[must_use]
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Height in pixels.
+    #[must_use]
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// The RGB bytes, row-major.
+    #[must_use]
+    pub fn pixels(&self) -> &[u8] {
+        &self.pixels
+    }
+
+    /// Mutable RGB bytes, row-major.
+    pub fn pixels_mut(&mut self) -> &mut [u8] {
+        &mut self.pixels
+    }
+
+    /// Pixel `(x, y)`, or `None` outside the image.
+    #[must_use]
+    pub fn pixel(&self, x: usize, y: usize) -> Option<[u8; 3]> {
+        if x >= self.width || y >= self.height {
+            return None;
+        }
+        let i = 3 * (y * self.width + x);
+        Some([self.pixels[i], self.pixels[i + 1], self.pixels[i + 2]])
+    }
+
+    /// Encodes the image as PNG into `out` (a file, standard output, a buffer): the same
+    /// bytes wherever they go.
+    ///
+    /// # Errors
+    /// The encoder's error, or the writer's as [`image::ImageError::IoError`].
+    pub fn encode_png(&self, out: impl Write) -> Result<(), image::ImageError> {
+        use image::ImageEncoder as _;
+        image::codecs::png::PngEncoder::new(out).write_image(
+            &self.pixels,
+            self.width as u32,
+            self.height as u32,
+            image::ExtendedColorType::Rgb8,
+        )
+    }
+
+    /// Writes a PNG file via a temporary file renamed into place ([`write_atomically`]).
+    ///
+    /// # Errors
+    /// [`WriteError`] naming the path.
+    pub fn write_png(&self, path: &Path) -> Result<(), WriteError> {
+        write_atomically(path, |w| self.encode_png(w))
+    }
+}
+
+/// Writes `path` through a temporary file in the same directory, renamed into place once
+/// `body` has written all of it: a failed or killed write leaves any existing file as it was
+/// and removes its temporary file (a killed process leaves a `.NAME.PID.tmp` behind only if
+/// it dies between creating and renaming it).
+///
+/// # Errors
+/// [`WriteError`] naming the path: the file's creation, `body`'s error, or the rename.
+pub fn write_atomically(
+    path: &Path,
+    body: impl FnOnce(&mut BufWriter<File>) -> Result<(), image::ImageError>,
+) -> Result<(), WriteError> {
+    let display = path.display().to_string();
+    let io = |source| WriteError::Io {
+        path: display.clone(),
+        source,
+    };
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map_or("out".into(), |n| n.to_string_lossy().into_owned());
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let result = File::create(&tmp)
+        .map_err(image::ImageError::IoError)
+        .and_then(|file| {
+            let mut w = BufWriter::new(file);
+            body(&mut w)?;
+            w.into_inner()
+                .map_err(|e| image::ImageError::IoError(e.into_error()))?
+                .sync_all()
+                .map_err(image::ImageError::IoError)
+        });
+    if let Err(source) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(match source {
+            image::ImageError::IoError(e) => io(e),
+            other => WriteError::Encode {
+                path: display,
+                source: other,
+            },
+        });
+    }
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io(e)
+    })
+}
+
+/// The frame as the tiles render it: tile after tile, each a `TILE_SIZE x TILE_SIZE` block
+/// of RGB pixels (partial tiles at the right and bottom edges are padded). Tiles own disjoint
+/// slices, so they are written in parallel without locks; [`TiledImage::to_framebuffer`]
+/// reorders the pixels into rows (the read-back, outside the frame's time).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct TiledImage {
+    grid: TileGrid,
+    data: Vec<u32>,
+}
+
+impl TiledImage {
+    /// A tiled image of `grid`'s size.
+    #[must_use]
+    pub fn new(grid: TileGrid) -> Self {
+        Self {
+            grid,
+            data: vec![0; grid.len() * TILE_SIZE * TILE_SIZE],
+        }
+    }
+
+    /// The tile grid.
+    #[must_use]
+    pub fn grid(&self) -> &TileGrid {
+        &self.grid
+    }
+
+    /// All pixels, tile after tile (`TILE_SIZE * TILE_SIZE` each, row-major inside a tile),
+    /// for the tiles to write in parallel (`par_chunks_exact_mut`).
+    pub fn data_mut(&mut self) -> &mut [u32] {
+        &mut self.data
+    }
+
+    /// Pixel `(x, y)` of the image.
+    #[must_use]
+    pub fn pixel(&self, x: usize, y: usize) -> Option<[u8; 3]> {
+        if x >= self.grid.width || y >= self.grid.height {
+            return None;
+        }
+        let t = (y / TILE_SIZE) * self.grid.tiles_x + x / TILE_SIZE;
+        self.data
+            .get(t * TILE_SIZE * TILE_SIZE + (y % TILE_SIZE) * TILE_SIZE + x % TILE_SIZE)
+            .map(|&p| unpack(p))
+    }
+
+    /// The row-major image.
+    #[must_use]
+    pub fn to_framebuffer(&self) -> Framebuffer {
+        let (w, h) = (self.grid.width, self.grid.height);
+        let mut pixels = Vec::with_capacity(3 * w * h);
+        for y in 0..h {
+            let (ty, ry) = (y / TILE_SIZE, y % TILE_SIZE);
+            for tx in 0..self.grid.tiles_x {
+                let base = (ty * self.grid.tiles_x + tx) * TILE_SIZE * TILE_SIZE + ry * TILE_SIZE;
+                let tw = TILE_SIZE.min(w - tx * TILE_SIZE);
+                for &px in &self.data[base..base + tw] {
+                    pixels.extend_from_slice(&unpack(px));
+                }
+            }
+        }
+        Framebuffer {
+            width: w,
+            height: h,
+            pixels,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::color::pack;
+
+    #[test]
+    fn tiled_image_reorders_into_rows() {
+        let grid = TileGrid::new(TILE_SIZE + 3, 2);
+        let mut t = TiledImage::new(grid);
+        for (k, tile) in t
+            .data_mut()
+            .chunks_exact_mut(TILE_SIZE * TILE_SIZE)
+            .enumerate()
+        {
+            for (i, px) in tile.iter_mut().enumerate() {
+                *px = pack([k as u8, (i % TILE_SIZE) as u8, (i / TILE_SIZE) as u8]);
+            }
+        }
+        let fb = t.to_framebuffer();
+        assert_eq!((fb.width(), fb.height()), (TILE_SIZE + 3, 2));
+        assert_eq!(fb.pixel(TILE_SIZE + 2, 1), Some([1, 2, 1]));
+        assert_eq!(fb.pixel(5, 0), Some([0, 5, 0]));
+        assert_eq!(t.pixel(TILE_SIZE + 2, 1), Some([1, 2, 1]));
+        assert_eq!(t.pixel(TILE_SIZE + 3, 0), None);
+    }
+
+    #[test]
+    fn png_round_trip_keeps_row_zero_at_the_top() {
+        let mut fb = Framebuffer::filled(3, 2, [10, 20, 30]);
+        fb.pixels_mut()[0] = 255;
+        let dir = std::env::temp_dir().join(format!("specula-fb-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.png");
+        fb.write_png(&path).unwrap();
+        let img = image::open(&path).unwrap().to_rgb8();
+        assert_eq!(img.get_pixel(0, 0).0, [255, 20, 30]);
+        assert_eq!(img.get_pixel(2, 1).0, [10, 20, 30]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
