@@ -2,7 +2,7 @@
 """Instructions per frame, by function, under callgrind: a count that host noise cannot move.
 
 Runs `specula render SCENE --frames A` and `--frames B` under
-`valgrind --tool=callgrind --toggle-collect=specula::render::Renderer::render` (so scene
+`valgrind --tool=callgrind --toggle-collect=*::Renderer::render` (so scene
 loading, mesh generation and PNG encoding are not counted) and prints, per function, the
 exclusive instructions of one frame: (count at B - count at A) / (B - A). The difference
 also removes what only the first frame does (buffers growing).
@@ -31,7 +31,7 @@ def callgrind(specula, scene, frames, threads, workdir, extra=()):
             "valgrind",
             "--tool=callgrind",
             *extra,
-            "--toggle-collect=specula::render::Renderer::render",
+            "--toggle-collect=*::Renderer::render",
             f"--callgrind-out-file={out}",
             specula,
             "render",
