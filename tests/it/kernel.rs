@@ -1,8 +1,6 @@
 //! The SIMD kernel against the scalar reference: every term of the equation over random
 //! inputs, whole images of every example scene, and thread-count independence.
 
-mod common;
-
 use glam::Vec3;
 use proptest::prelude::*;
 use specula::lighting::{
@@ -129,7 +127,7 @@ fn lanes_within_one(
             specula::color::unpack(scalar[i]),
         );
         prop_assert!(
-            common::channel_diff(a, b) <= 1,
+            crate::common::channel_diff(a, b) <= 1,
             "{what}lane {i}: simd {a:?} scalar {b:?}"
         );
     }
@@ -268,15 +266,15 @@ fn avx512_is_detected_where_the_cpu_has_it() {
 
 #[test]
 fn every_example_renders_and_simd_matches_scalar_on_the_whole_image() {
-    let scenes = common::example_scenes();
+    let scenes = crate::common::example_scenes();
     assert!(!scenes.is_empty());
     for path in scenes {
         let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
-        let scalar = common::render_with(&scene, Kernel::Scalar, false)
+        let scalar = crate::common::render_with(&scene, Kernel::Scalar, false)
             .image
             .to_framebuffer();
         for kernel in [Kernel::Simd, Kernel::Simd8] {
-            let simd = common::render_with(&scene, kernel, false)
+            let simd = crate::common::render_with(&scene, kernel, false)
                 .image
                 .to_framebuffer();
             let (mut off_by_two, mut worst) = (0usize, 0u8);
@@ -304,7 +302,7 @@ fn every_example_renders_and_simd_matches_scalar_on_the_whole_image() {
 /// for bit, with every kernel (on a CPU without AVX-512 both runs take the build's path).
 #[test]
 fn the_avx512_compilation_of_the_tile_stages_gives_the_same_image() {
-    for path in common::example_scenes() {
+    for path in crate::common::example_scenes() {
         let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
         for kernel in [Kernel::Scalar, Kernel::Simd, Kernel::Simd8] {
             let frame = |isa| {

@@ -7,9 +7,7 @@
 //! one, and draw with `cull = "none"`: a skipped face that should have been seen would show
 //! as a pixel of the wrong color.
 
-mod common;
-
-use common::{render_default, scene, specula_ok};
+use crate::common::{render_default, scene, specula_ok};
 use specula::render::Frame;
 use specula::scene::Scene;
 

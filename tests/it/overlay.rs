@@ -1,9 +1,7 @@
 //! Overlays and explain, checked against geometry computed here (an analytic sphere and
 //! plane), not against the renderer's own numbers.
 
-mod common;
-
-use common::{pixel_ray, scene};
+use crate::common::{pixel_ray, scene};
 use glam::{Vec2, Vec3};
 use specula::draw::vector_color;
 use specula::explain::explain;
@@ -55,7 +53,7 @@ fn render_with_overlays(
     specula::framebuffer::Framebuffer,
     specula::overlay::OverlayResult,
 ) {
-    let frame = common::render_default(s);
+    let frame = crate::common::render_default(s);
     let mut image = frame.image.to_framebuffer();
     let prepared = prepare(s, Kernel::Simd, &mut StageTimes::default());
     let result = draw_overlays(s, &prepared, Kernel::Simd, &mut image).expect("overlays");
@@ -174,7 +172,7 @@ fn labels_are_drawn_in_their_colors_and_never_overlap() {
         for y in y0..y1.min(image.height()) {
             for x in x0..x1.min(image.width()) {
                 let px = image.pixel(x, y).unwrap();
-                if common::channel_diff(px, *rgb) <= 40 {
+                if crate::common::channel_diff(px, *rgb) <= 40 {
                     near += 1;
                 }
             }
@@ -265,12 +263,12 @@ fn explain_reports_the_analytic_surface() {
 
 #[test]
 fn explain_json_equals_the_rendered_pixel_across_every_example() {
-    let dir = common::temp_dir("explain-all");
+    let dir = crate::common::temp_dir("explain-all");
     let mut compared = 0;
     let mut surfaces = 0;
-    for path in common::example_scenes() {
+    for path in crate::common::example_scenes() {
         let out = dir.join("x.png");
-        common::specula_ok(&[
+        crate::common::specula_ok(&[
             "render",
             path.to_str().unwrap(),
             "-o",
@@ -295,7 +293,7 @@ fn explain_json_equals_the_rendered_pixel_across_every_example() {
             (2, 3),
         ] {
             let (x, y) = (w * fx / 4 + 3, h * fy / 4 + 1);
-            let o = common::specula_ok(&[
+            let o = crate::common::specula_ok(&[
                 "explain",
                 path.to_str().unwrap(),
                 "--pixel",

@@ -12,9 +12,7 @@
 //! within a small margin of an edge, or of the near plane's cut, are left out: which
 //! triangle owns them is the fill rule's business, tested elsewhere.
 
-mod common;
-
-use common::{channel_diff, pixel_ray, render_default, scene};
+use crate::common::{channel_diff, pixel_ray, render_default, scene};
 use glam::Vec3;
 use specula::color::quantize_rgb;
 use specula::lighting::Facing;

@@ -1,9 +1,7 @@
 //! Rendering tests whose expected pixels come from the spec (the equation at the exact
 //! ray-surface hit point, projections computed by hand), not from an earlier render.
 
-mod common;
-
-use common::{
+use crate::common::{
     channel_diff, hit_plane, pixel_ray, render_default, render_with, scene, temp_dir, write,
 };
 use glam::Vec3;
@@ -453,7 +451,7 @@ fn gouraud_and_flat_shading_follow_their_definitions() {
     for y in (2..120).step_by(3) {
         for x in (2..120).step_by(3) {
             let (o, d) = pixel_ray(&s, x, y);
-            let Some((t, w)) = common::hit_triangles(o, d, &tris) else {
+            let Some((t, w)) = crate::common::hit_triangles(o, d, &tris) else {
                 continue;
             };
             // Skip pixels within a fraction of a pixel of an edge (either triangle may own them).

@@ -1,9 +1,7 @@
 //! `explain` agrees with itself: in every shading mode the terms it prints are those of the
 //! color the pixel shows, on every example scene at many pixels.
 
-mod common;
-
-use common::{channel_diff, example_scenes, render_default};
+use crate::common::{channel_diff, example_scenes, render_default};
 use specula::color::quantize_rgb;
 use specula::explain::explain_prepared;
 use specula::render::Kernel;

@@ -1,11 +1,9 @@
 //! The command line: summaries, JSON, and bad input (exit code 2, one paragraph naming what
 //! and where, no output file created or overwritten, never a panic).
 
-mod common;
-
 use std::path::{Path, PathBuf};
 
-use common::{specula, specula_ok, stderr, temp_dir, write};
+use crate::common::{specula, specula_ok, stderr, temp_dir, write};
 
 const OK_SCENE: &str = "[image]\nwidth = 32\nheight = 24\n[[lights]]\nposition = [1.0, 2.0, 3.0]\n\
                         [[objects]]\nmesh = { sphere = { radius = 1.0, slices = 8, stacks = 4 } }\n";

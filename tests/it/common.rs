@@ -1,6 +1,5 @@
 //! Helpers shared by the integration tests: scenes from text, rendering, and the camera ray
 //! through a pixel center (for expected values derived from the spec, not from a render).
-#![allow(dead_code, reason = "each test binary uses a different subset")]
 
 use std::path::Path;
 use std::process::{Command, Output};

@@ -3,8 +3,6 @@
 //! that each mutant either fails to load with an error that names the file, or loads and
 //! renders (with its overlays, as `specula render` does) to a frame of the scene's size.
 
-mod common;
-
 use std::path::Path;
 
 use proptest::prelude::*;
@@ -130,7 +128,7 @@ proptest! {
         which in any::<usize>(),
         edits in prop::collection::vec(edit(), 1..4),
     ) {
-        let examples = common::example_scenes();
+        let examples = crate::common::example_scenes();
         let path = &examples[which % examples.len()];
         let text = apply(&std::fs::read_to_string(path).unwrap(), &edits);
         let name = "mutant.toml";
@@ -145,7 +143,7 @@ proptest! {
                 // then fall outside the image, which must be an error, not a panic.
                 let (w, h) = (scene.image.width.min(96), scene.image.height.min(72));
                 scene.set_size(Some(w), Some(h)).unwrap();
-                let frame = common::render_default(&scene);
+                let frame = crate::common::render_default(&scene);
                 prop_assert_eq!(
                     (frame.image.grid().width, frame.image.grid().height),
                     (w as usize, h as usize)

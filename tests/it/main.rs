@@ -1,0 +1,16 @@
+//! The integration tests: one binary, one module per topic, the shared helpers in
+//! [`common`].
+
+mod common;
+
+mod cli;
+mod core_props;
+mod diagram;
+mod explain;
+mod faces;
+mod hidden_faces;
+mod kernel;
+mod mesh;
+mod overlay;
+mod render;
+mod scene_props;
