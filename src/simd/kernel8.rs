@@ -416,88 +416,6 @@ impl OneSide {
         })
     }
 
-    /// Adds the diffuse and specular terms (and attenuated ambient) of `K` lights.
-    #[inline(always)]
-    pub(crate) fn group<const K: usize>(
-        &self,
-        lights: &[PlainLight],
-        products: &[LightProducts8],
-        power: Power,
-        squared: bool,
-        at: &Surface,
-        color: &mut Vec3x8,
-    ) {
-        let (Ok(lights), Ok(products)) = (
-            <&[PlainLight; K]>::try_from(lights),
-            <&[LightProducts8; K]>::try_from(products),
-        ) else {
-            return;
-        };
-        let Surface { p, n, v, n_dot_v } = *at;
-        let mut n_dot_l = [F32x8::ZERO; K];
-        let mut base = [F32x8::ZERO; K];
-        let mut gain = [F32x8::ONE; K];
-        for g in 0..K {
-            let light = &lights[g];
-            let l_dot_v;
-            if light.point {
-                let to_light = Vec3x8::splat(light.at) - p;
-                let len2 = to_light.length_squared().max(F32x8::splat(1e-30));
-                let inv = len2.rsqrt();
-                if let Some([a, b, c]) = light.attenuation8 {
-                    let d = len2 * inv;
-                    // The estimate alone: the light's terms scale linearly with the gain, so
-                    // its relative error (at most 1.5 * 2^-12) moves a channel by at most 0.1
-                    // of a quantization step. The Newton step cost two of the light's 46
-                    // operations on the FMA pipes; criterion `shade/simd8/4_lights` 3-4%.
-                    gain[g] = d.mul_add(c, b).mul_add(d, a).recip_estimate();
-                }
-                n_dot_l[g] = n.dot(to_light) * inv;
-                l_dot_v = to_light.dot(v) * inv;
-            } else {
-                let l = Vec3x8::splat(light.at);
-                n_dot_l[g] = n.dot(l);
-                l_dot_v = l.dot(v);
-            }
-            base[g] = if self.blinn {
-                // A refined rsqrt, and the attenuation above a reciprocal (since the
-                // seventeenth sitting its estimate alone): no square root or division per
-                // light. Zen 3 has one unit for both, which each light used three times; the
-                // 10k frame's shading 27.8 -> 26.2 ms (medians of 6 interleaved runs; on the
-                // Xeon host of the seventh sitting the square root and division had been 8%
-                // faster, before lights went in pairs).
-                let len2 = l_dot_v
-                    .mul_add(F32x8::splat(2.0), F32x8::splat(2.0))
-                    .max(F32x8::splat(1e-12));
-                let num = n_dot_l[g] + n_dot_v;
-                if squared {
-                    // `(n.h)^2 = num^2 / |l + v|^2`, zero where `n.h < 0` (which the power
-                    // takes as 0): no square root on the chain, and one squaring fewer.
-                    let num = num.max(F32x8::ZERO);
-                    num * num * len2.recip()
-                } else {
-                    num * len2.rsqrt()
-                }
-            } else {
-                (n_dot_l[g] + n_dot_l[g]).mul_add(n_dot_v, -l_dot_v)
-            };
-        }
-        power.eval_each(&mut base);
-        for g in 0..K {
-            let pr = &products[g];
-            // No highlight on the dark side.
-            let s = n_dot_l[g]
-                .gt(F32x8::ZERO)
-                .select(base[g] * gain[g], F32x8::ZERO);
-            let d = n_dot_l[g].max(F32x8::ZERO) * gain[g];
-            *color = pr.diffuse.mul_add(d, *color);
-            *color = pr.specular.mul_add(s, *color);
-            if self.attenuate_ambient {
-                *color = pr.ambient.mul_add(gain[g], *color);
-            }
-        }
-    }
-
     /// The clamped color of 8 points `p` with interpolated normals `n` (normalized here) that
     /// all see side `side`, whose light products are `products`.
     #[inline(always)]
@@ -528,18 +446,117 @@ impl OneSide {
         while lights.len() >= LIGHT_GROUP {
             let (l, rest) = lights.split_at(LIGHT_GROUP);
             let (pr, prest) = products.split_at(LIGHT_GROUP);
-            self.group::<LIGHT_GROUP>(l, pr, power, squared, &at, &mut color);
+            group::<LIGHT_GROUP>(self, l, pr, (power, squared), &at, &mut color);
             (lights, products) = (rest, prest);
         }
         // The rest (fewer than LIGHT_GROUP) one light at a time, in order.
         for (l, pr) in lights.chunks(1).zip(products.chunks(1)) {
-            self.group::<1>(l, pr, power, squared, &at, &mut color);
+            group::<1>(self, l, pr, (power, squared), &at, &mut color);
         }
         Vec3x8 {
             x: color.x.saturate(),
             y: color.y.saturate(),
             z: color.z.saturate(),
         }
+    }
+}
+
+/// One light's `n.l`, specular base and attenuation at the surface points.
+#[inline(always)]
+pub(crate) fn light_terms(
+    one: &OneSide,
+    light: &PlainLight,
+    at: &Surface,
+    squared: bool,
+) -> (F32x8, F32x8, F32x8) {
+    let Surface { p, n, v, n_dot_v } = *at;
+    let mut gain = F32x8::ONE;
+    let (n_dot_l, l_dot_v);
+    if light.point {
+        let to_light = Vec3x8::splat(light.at) - p;
+        let len2 = to_light.length_squared().max(F32x8::splat(1e-30));
+        let inv = len2.rsqrt();
+        if let Some([a, b, c]) = light.attenuation8 {
+            let d = len2 * inv;
+            // The estimate alone: the light's terms scale linearly with the gain, so its
+            // relative error (at most 1.5 * 2^-12) moves a channel by at most 0.1 of a
+            // quantization step (docs/decisions.md, the attenuation's reciprocal).
+            gain = d.mul_add(c, b).mul_add(d, a).recip_estimate();
+        }
+        n_dot_l = n.dot(to_light) * inv;
+        l_dot_v = to_light.dot(v) * inv;
+    } else {
+        let l = Vec3x8::splat(light.at);
+        n_dot_l = n.dot(l);
+        l_dot_v = l.dot(v);
+    }
+    let base = if one.blinn {
+        // A refined rsqrt, and the attenuation above a reciprocal estimate: no square root
+        // or division per light, whose one unit would be the bottleneck (docs/decisions.md).
+        let len2 = l_dot_v
+            .mul_add(F32x8::splat(2.0), F32x8::splat(2.0))
+            .max(F32x8::splat(1e-12));
+        let num = n_dot_l + n_dot_v;
+        if squared {
+            // `(n.h)^2 = num^2 / |l + v|^2`, zero where `n.h < 0` (which the power takes as
+            // 0): no square root on the chain, and one squaring fewer.
+            let num = num.max(F32x8::ZERO);
+            num * num * len2.recip()
+        } else {
+            num * len2.rsqrt()
+        }
+    } else {
+        (n_dot_l + n_dot_l).mul_add(n_dot_v, -l_dot_v)
+    };
+    (n_dot_l, base, gain)
+}
+
+/// Adds one light's diffuse and specular terms (and attenuated ambient), given its `n.l`,
+/// powered specular base and attenuation.
+#[inline(always)]
+pub(crate) fn accumulate(
+    one: &OneSide,
+    pr: &LightProducts8,
+    (n_dot_l, powered, gain): (F32x8, F32x8, F32x8),
+    color: &mut Vec3x8,
+) {
+    // No highlight on the dark side.
+    let s = n_dot_l.gt(F32x8::ZERO).select(powered * gain, F32x8::ZERO);
+    let d = n_dot_l.max(F32x8::ZERO) * gain;
+    *color = pr.diffuse.mul_add(d, *color);
+    *color = pr.specular.mul_add(s, *color);
+    if one.attenuate_ambient {
+        *color = pr.ambient.mul_add(gain, *color);
+    }
+}
+
+/// `K` lights phase by phase (geometry, powers, sums): the chains of different lights are
+/// independent and overlap, and a fixed group size keeps each phase's values in registers.
+/// `lights` and `products` hold exactly `K` each (nothing is added otherwise).
+#[inline(always)]
+pub(crate) fn group<const K: usize>(
+    one: &OneSide,
+    lights: &[PlainLight],
+    products: &[LightProducts8],
+    (power, squared): (Power, bool),
+    at: &Surface,
+    color: &mut Vec3x8,
+) {
+    let (Ok(lights), Ok(products)) = (
+        <&[PlainLight; K]>::try_from(lights),
+        <&[LightProducts8; K]>::try_from(products),
+    ) else {
+        return;
+    };
+    let mut n_dot_l = [F32x8::ZERO; K];
+    let mut base = [F32x8::ZERO; K];
+    let mut gain = [F32x8::ONE; K];
+    for g in 0..K {
+        (n_dot_l[g], base[g], gain[g]) = light_terms(one, &lights[g], at, squared);
+    }
+    power.eval_each(&mut base);
+    for g in 0..K {
+        accumulate(one, &products[g], (n_dot_l[g], base[g], gain[g]), color);
     }
 }
 

@@ -135,85 +135,22 @@ fn lanes_within_one(
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(600))]
+    #![proptest_config(ProptestConfig::with_cases(1500))]
 
-    /// Every lane of the SIMD kernel is within one 8-bit level of the reference, over random
-    /// lights (point, directional, spot), materials, light models, sides and points.
+    /// One body for every kernel: each lane of the 8-lane kernel (general and one-side
+    /// forms), of the fastest SIMD kernel, and of the 16-lane kernel (two segments at once;
+    /// off AVX-512 machines `shade_pair` runs the 8-lane kernel twice) within one 8-bit level
+    /// of the scalar reference. Random lights (point, directional, spot, or no spot so that
+    /// the one-side and 16-lane forms run), materials with integer or fractional shininess,
+    /// light models, points, and sides per lane (all one side, or mixed: silhouettes).
     #[test]
-    fn simd_kernel_matches_the_scalar_reference(
+    fn every_kernel_matches_the_scalar_reference(
         model in model(),
-        lights in prop::collection::vec(light(), 0..6),
+        lights in prop::collection::vec(light(), 0..10),
+        spots in any::<bool>(),
         front in material(),
         back in material(),
-        srgb in any::<bool>(),
-        points in prop::collection::vec(vector(3.0), LANES),
-        normals in prop::collection::vec(vector(1.0), LANES),
-        backs in prop::collection::vec(any::<bool>(), LANES),
-        eye in vector(8.0),
-    ) {
-        let lighting = Lighting {
-            model,
-            lights,
-            viewer: Viewer { eye, backward: Vec3::new(0.3, 0.5, 0.8).normalize() },
-        };
-        let ctx = ShadeContext::new(lighting, vec![MaterialPair { front, back }], srgb);
-        let seg = segment(&points, &normals, std::array::from_fn(|i| u32::from(backs[i])));
-        let simd = ctx.shade_segment(Kernel::Simd, &seg);
-        let scalar = ctx.shade_segment(Kernel::Scalar, &seg);
-        lanes_within_one(&simd, &scalar, "")?;
-    }
-}
-
-proptest! {
-    #![proptest_config(ProptestConfig::with_cases(600))]
-
-    /// The one-side kernel (8 lanes on one side, no spot lights, integer or fractional
-    /// shininess) within one 8-bit level of the reference on every lane.
-    #[test]
-    fn one_side_kernel_matches_the_scalar_reference(
-        model in model(),
-        lights in prop::collection::vec(light().prop_map(|l| Light { spot: None, ..l }), 0..7),
-        front in material(),
-        back in material(),
-        int_shininess in prop_oneof![Just(None), (0u32..=128).prop_map(Some)],
-        srgb in any::<bool>(),
-        points in prop::collection::vec(vector(3.0), LANES),
-        normals in prop::collection::vec(vector(1.0), LANES),
-        side in 0u32..2,
-        eye in vector(8.0),
-    ) {
-        let (mut front, mut back) = (front, back);
-        if let Some(s) = int_shininess {
-            front.shininess = s as f32;
-            back.shininess = (s / 2) as f32;
-        }
-        let lighting = Lighting {
-            model,
-            lights,
-            viewer: Viewer { eye, backward: Vec3::new(-0.2, 0.4, 0.9).normalize() },
-        };
-        let ctx = ShadeContext::new(lighting, vec![MaterialPair { front, back }], srgb);
-        let seg = segment(&points, &normals, [side; LANES]);
-        let simd = ctx.shade_segment(Kernel::Simd, &seg);
-        let scalar = ctx.shade_segment(Kernel::Scalar, &seg);
-        lanes_within_one(&simd, &scalar, "")?;
-    }
-}
-
-proptest! {
-    #![proptest_config(ProptestConfig::with_cases(600))]
-
-    /// The 16-lane kernel (no spot lights, integer shininess) within one 8-bit level of the
-    /// reference on every lane: two segments on one side, or silhouettes (lanes of two sides,
-    /// which run the kernel once per side). Off AVX-512 machines `shade_pair` runs the 8-lane
-    /// kernel twice, which this checks the same way.
-    #[test]
-    fn sixteen_lane_kernel_matches_the_scalar_reference(
-        model in model(),
-        lights in prop::collection::vec(light().prop_map(|l| Light { spot: None, ..l }), 0..10),
-        front in material(),
-        back in material(),
-        shininess in 0u32..=300,
+        int_shininess in prop_oneof![Just(None), (0u32..=300).prop_map(Some)],
         srgb in any::<bool>(),
         points in prop::collection::vec(vector(3.0), 2 * LANES),
         normals in prop::collection::vec(vector(1.0), 2 * LANES),
@@ -222,9 +159,16 @@ proptest! {
         eye in vector(8.0),
     ) {
         let (mut front, mut back) = (front, back);
+        if let Some(s) = int_shininess {
+            front.shininess = s as f32;
+            back.shininess = (s / 3) as f32;
+        }
+        let lights = if spots {
+            lights
+        } else {
+            lights.into_iter().map(|l| Light { spot: None, ..l }).collect()
+        };
         let side = |i: usize| if uniform { sides[0] } else { sides[i] };
-        front.shininess = shininess as f32;
-        back.shininess = (shininess / 3) as f32;
         let lighting = Lighting {
             model,
             lights,
@@ -235,9 +179,18 @@ proptest! {
         let (na, nb) = normals.split_at(LANES);
         let a = segment(pa, na, std::array::from_fn(side));
         let b = segment(pb, nb, std::array::from_fn(|i| side(LANES + i)));
-        let simd = ctx.shade_pair(Kernel::Simd, &a, &b);
-        lanes_within_one(&simd[0], &ctx.shade_segment(Kernel::Scalar, &a), "segment 0 ")?;
-        lanes_within_one(&simd[1], &ctx.shade_segment(Kernel::Scalar, &b), "segment 1 ")?;
+        let scalar = [&a, &b].map(|seg| ctx.shade_segment(Kernel::Scalar, seg));
+        for kernel in [Kernel::Simd8, Kernel::Simd] {
+            for (k, seg) in [&a, &b].into_iter().enumerate() {
+                let what = format!("{} segment {k} ", kernel.name());
+                lanes_within_one(&ctx.shade_segment(kernel, seg), &scalar[k], &what)?;
+            }
+            let pair = ctx.shade_pair(kernel, &a, &b);
+            for k in 0..2 {
+                let what = format!("{} pair, segment {k} ", kernel.name());
+                lanes_within_one(&pair[k], &scalar[k], &what)?;
+            }
+        }
     }
 }
 
