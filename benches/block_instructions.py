@@ -6,9 +6,9 @@ counts (`--dump-instr=yes`, collecting inside `Renderer::render` only), takes th
 per instruction address and divides by B - A: how many times each instruction of FUNCTION
 (a substring of its symbol, default `shade_as`) runs in one frame. Instructions that run
 equally often form a class: the body of one loop, or a path taken as often as another. The
-classes are printed by their instructions per frame, so the listing says, for example, that
-a code path run 248,300 times per frame (once per light pair and segment) holds 176
-instructions. `--disasm K` prints the disassembly of the K largest classes (objdump).
+classes are printed by their instructions per frame, so the listing says, for example, how
+many instructions a code path run once per light pair and segment holds. `--disasm K` prints
+the disassembly of the K largest classes (objdump).
 
     python3 benches/block_instructions.py benches/scenes/perf_10k.toml
     python3 benches/block_instructions.py SCENE --function raster_as --specula /tmp/copy --disasm 2

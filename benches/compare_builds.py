@@ -11,10 +11,8 @@ rounds of the fastest frame (`ms_per_frame_min`) and of the stage medians, and f
 the median over rounds of its per-round ratio to BASE: the two runs of a round are
 neighbours in time, so a slow stretch that takes both cancels out of their ratio.
 
-Give the same binary twice (an A/A run) to see the noise floor. On the shared 2-vCPU Zen 4 host
-of the twenty-fifth sitting, in a slow stretch, 14 rounds of two identical binaries on
-perf_1m gave ratios of frame 0.995, vertex 1.040, setup 1.057, raster 1.068 and shade 1.000:
-a stage ratio within about 7% of 1 says nothing there (BENCHMARKS.md).
+Give the same binary twice (an A/A run) to see the noise floor: on a shared 2-vCPU host in a
+slow stretch, a stage ratio within about 7% of 1 says nothing (BENCHMARKS.md, "Method").
 """
 import argparse
 import os

@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
-"""specula against Mesa's llvmpipe on the same scene files, interleaved in one sitting.
+"""specula against Mesa's llvmpipe on the same scene files, interleaved in one run.
 
     python3 benches/compare_llvmpipe.py --harness /tmp/mesa-anchor [--frames 10] [--rounds 3]
         [--scenes perf_1m ...] [--threads 2 ...] [--pin]
 
-The harness is a copy of shared/anchors/mesa with its setup.sh run (see its README). For each
-scene and thread count, llvmpipe (render.py --mode glsl, LP_NUM_THREADS=N) and specula
+The harness is a copy of the llvmpipe harness after its setup.sh has run (see its README). For
+each scene and thread count, llvmpipe (render.py --mode glsl, LP_NUM_THREADS=N) and specula
 (render --threads N --frames F --json) run alternately, `rounds` times each; both time a frame
 from the loaded scene to the finished framebuffer after one warm-up frame, excluding file
 loading, mesh generation, upload/read-back and PNG encoding. Prints one JSON line per

@@ -1,5 +1,5 @@
 // fp_ports.c: how many 256-bit operations of each kind this CPU runs per cycle, alone and
-// beside FMAs (which pipes they share). Not part of the build; BENCHMARKS.md quotes it.
+// beside FMAs (which pipes they share). Not part of the build; BENCHMARKS.md lists it.
 //
 //   gcc -O2 -mavx2 -mfma benches/fp_ports.c -o /tmp/fp_ports && /tmp/fp_ports
 //

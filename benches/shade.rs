@@ -102,9 +102,9 @@ fn shade(c: &mut Criterion) {
 /// The SIMD kernel on both cores: each thread shades the one-thread benchmark's segments
 /// (read-only and shared, so each core keeps its own cached copy: the same L2-resident
 /// working set per core) into its own output, `REPEAT` times per iteration so that waking
-/// the second worker is a small part of an iteration. On a KVM guest a sleeping vCPU can
-/// take 0.2-0.4 ms to wake (measured on the twentieth sitting's host), which at 4 repeats
-/// (about 0.85 ms per side) held two threads to 1.1-1.4x one; at 64 it is at most 3%.
+/// the second worker is a small part of an iteration. On a KVM guest a sleeping worker can
+/// take 0.2-0.4 ms to wake, which at 4 repeats (about 0.85 ms per side) held two threads to
+/// 1.1-1.4x one; at 64 it is at most 3% (docs/decisions.md, D39).
 fn shade_two_threads(c: &mut Criterion) {
     const REPEAT: usize = 64;
     let segs = segments(4096);

@@ -76,7 +76,7 @@
 //! Denied crate-wide, allowed only inside `src/simd/`, in blocks each with its `SAFETY`
 //! argument and a test: the entries into AVX-512 code after run-time detection (the 16-lane
 //! kernel and the AVX-512 compilation of the tile stages), and the cache prefetch of set-up
-//! triangles. Each is a measured win (`docs/decisions.md`).
+//! triangles. Each is a measured win (`docs/decisions.md`, D34, D35 and D12).
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 

@@ -108,8 +108,7 @@ pub fn triangle(chunks: &[SetupChunk], id: u32) -> Option<(&SetupChunk, &RasterT
 }
 
 /// How many binned triangles ahead of the one being rasterized [`raster_tile`] prefetches:
-/// on the 1M-triangle frame the set-up triangles come from beyond L2, and this cut the
-/// rasterization time by 17% (BENCHMARKS.md).
+/// on the 1M-triangle frame the set-up triangles come from beyond L2 (docs/decisions.md, D12).
 const PREFETCH_AHEAD: usize = 16;
 
 /// Rasterizes every triangle binned into this tile, chunk after chunk, in order.
@@ -141,8 +140,8 @@ fn raster_list(
         // Eight triangles' small-path preambles at once (a last, partial group padded
         // with its last triangle, whose lanes are not read).
         let last = group.len() - 1;
-        // Written out: `std::array::from_fn` here was an out-of-line call per group (12 M
-        // instructions per 1M-triangle frame).
+        // Written out: `std::array::from_fn` here compiles to an out-of-line call per
+        // group (docs/decisions.md, D16).
         let pick = |k: usize| &raster[group[k.min(last)] as usize];
         let tris: [&RasterTri; LANES] = [
             pick(0),
@@ -182,8 +181,8 @@ fn raster_list(
 
 /// The preamble of [`raster_triangle`]'s small-triangle path (the box clipped to the tile,
 /// its first 8-pixel block, and the three edge functions there), computed for eight
-/// triangles at once, one per lane, with the same i32 arithmetic: on the 1M-triangle frame
-/// this preamble, done triangle by triangle, was half of the rasterization's time.
+/// triangles at once, one per lane, with the same i32 arithmetic: done triangle by triangle,
+/// this preamble dominated the rasterization of small triangles (docs/decisions.md, D16).
 struct SmallSetup8 {
     /// Lanes (bit `k`: triangle `k`) whose tile-clipped box is not empty and that take the
     /// small path.
@@ -432,13 +431,12 @@ impl SmallEdges {
 const BLOCK_EXTENT: i32 = 64 * FIXED_ONE;
 
 /// Up to this many blocks per row, a triangle's blocks are all tested without branching on
-/// their coverage: the 1M-triangle frame's rasterization 35 -> 28.5 ms, the 100k frame's
-/// 12.4 -> 11.0 ms (one thread; 3 and 6 were within noise of 4).
+/// their coverage (docs/decisions.md, D14).
 const BRANCHLESS_BLOCKS: usize = 4;
 
 /// The same for triangles of 5 to this many blocks per row, in a copy of their own (so that
-/// the narrower ones keep their 4 hoisted column depths in registers): the 10k frame's
-/// rasterization 5.1-5.5 -> 4.5-4.7 ms, where its spheres' triangles are 6 or 7 blocks wide.
+/// the narrower ones keep their 4 hoisted column depths in registers); perf_10k's sphere
+/// triangles are 6 or 7 blocks wide (docs/decisions.md, D15).
 const WIDE_BRANCHLESS_BLOCKS: usize = 8;
 
 /// `max - min` of three fixed-point coordinates.
@@ -566,10 +564,11 @@ impl<'a> Target<'a> {
 /// across (nearly all of a tessellated mesh) test 8-pixel blocks of their bounding box with
 /// i32 edge functions, no per-pixel branch (and, up to 8 blocks per row, nearly all of them,
 /// no branch on a block's coverage either: a masked depth test of an empty block writes
-/// nothing, and costs less than a branch that goes a different way for each small triangle);
-/// larger ones get, per row, the exact span where all three edge functions are non-negative,
-/// then full blocks with masked ends (unless the tile's part of the box is entirely inside
-/// or entirely outside the triangle, tested at its four corners).
+/// nothing, and costs less than a branch that goes a different way for each small triangle;
+/// docs/decisions.md, D14, D15); larger ones get, per row, the exact span where all three
+/// edge functions are non-negative, then full blocks with masked ends (unless the tile's part
+/// of the box is entirely inside or entirely outside the triangle, tested at its four
+/// corners).
 #[inline(always)]
 pub fn raster_triangle<const COUNT: bool>(
     tile: &TileRectPx,
@@ -686,7 +685,8 @@ fn raster_small<const COUNT: bool>(target: &mut Target, edges: &SmallEdges, span
         let z_x = target.depth_x(first);
         for y in y_start..=y_end {
             // No branch on the mask: an empty row's masked test writes nothing, and costs
-            // less than the misprediction of a branch whose outcome differs per triangle.
+            // less than the misprediction of a branch whose outcome differs per triangle
+            // (docs/decisions.md, D14).
             let z = target.depth_row(y) + z_x;
             target.block_z::<COUNT>(y, first, z, row.covered() & columns);
             row.step(&step_y);

@@ -333,7 +333,7 @@ impl Prepared {
 
     /// An estimate of the work of tile `t`, in arbitrary units: its binned triangles and its
     /// pixels, weighted by their costs on the benchmark frames (about 40 ns per triangle and
-    /// 10 ns per pixel, one thread).
+    /// 10 ns per pixel, one thread; docs/decisions.md, D27).
     #[must_use]
     pub fn tile_work(&self, t: usize) -> u64 {
         let triangles: usize = self.chunks.iter().map(|c| c.bins.tile(t).len()).sum();
@@ -418,8 +418,9 @@ impl Prepared {
         rgb: &mut [u32],
         cache: &mut PlaneCache,
     ) -> u64 {
-        // Two copies of the loop: the one without prefetches is the loop as it was (a test
-        // of the flag per row cost the 10k-triangle frame 1.6% more instructions).
+        // Two copies of the loop, one without prefetches for frames below
+        // `PREFETCH_MIN_VERTICES`: a test of the flag per row costs the small frames
+        // instructions (docs/decisions.md, D23).
         if self.face_colors.is_none() && self.vertices.screen.len() >= PREFETCH_MIN_VERTICES {
             self.shade_tile::<true>(t, buffers, kernel, rgb, cache)
         } else {
@@ -464,8 +465,8 @@ impl Prepared {
         // Per row: first every segment resolved, then the segments shaded in pairs (together
         // on 16 lanes where the kernel can). The resolves are short dependent load chains;
         // away from the kernel's long code they overlap each other. Which segments hold a
-        // covered pixel is a bit each: an array of `Option<Segment>` copied each resolved segment
-        // once more (4% more instructions in a whole 10k run under callgrind).
+        // covered pixel is a bit each: an array of `Option<Segment>` would copy each resolved
+        // segment once more (docs/decisions.md, D26).
         let mut segs = [Segment::EMPTY; TILE_SIZE / LANES];
         for (y, row) in rgb.chunks_exact_mut(TILE_SIZE).enumerate() {
             let (inside, outside) = row.split_at_mut(if y < rect.h { rect.w } else { 0 });
@@ -778,10 +779,10 @@ fn light_both_sides(
 /// target (x86-64-v3 by default), and inside functions with AVX-512 F, DQ, VL and BW
 /// enabled, where the same operations may use 32 vector registers and mask registers
 /// (`vmovups` under a mask instead of `vmaskmovps`). Both compute the same IEEE operations
-/// in the same order, so the image is the same bit for bit (tested); the AVX-512 one was
-/// 5-8% faster per frame (BENCHMARKS.md). A tile's raster and its resolve + shading are
-/// two such functions, not one: each then gets the registers to itself (the rasterizer's
-/// loops spilled less, and its time on the 1M-triangle frame fell 12%).
+/// in the same order, so the image is the same bit for bit (tested), and faster per frame
+/// (docs/decisions.md, D35). A tile's raster and its resolve + shading are two such
+/// functions, not one: each then gets the registers to itself and the rasterizer's loops
+/// spill less (D36).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Isa {
     /// The AVX-512 compilation where the CPU has AVX-512 F, DQ, VL and BW, else the build's.

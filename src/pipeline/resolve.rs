@@ -108,8 +108,7 @@ impl SurfaceSource<'_> {
 
 /// Entries of a [`PlaneCache`] (a power of two): 1024 planes (128 KiB, in L2; per-pixel
 /// shading touches the first line of each) hold the triangles of several tile rows, so that
-/// a small triangle spanning two or three rows is set up once; against 64 entries this cut
-/// the 1M-triangle frame's resolve + shade by 17% (BENCHMARKS.md).
+/// a small triangle spanning two or three rows is set up once (docs/decisions.md, D18).
 const CACHE_ENTRIES: usize = 1024;
 
 /// The attribute planes of recently resolved triangles, direct-mapped by triangle id, so that
@@ -157,17 +156,15 @@ impl PlaneCache {
 }
 
 /// How many tile rows ahead of the one being resolved [`prefetch_row_vertices`] is asked for
-/// (a row's resolve and shading take about 2 µs, several times the latency of memory).
+/// (a row's resolve and shading take about 2 µs, several times the latency of memory;
+/// docs/decisions.md, D20).
 pub const PREFETCH_ROWS_AHEAD: usize = 3;
 
 /// From how many vertices of a frame on the vertex attributes of the triangles a tile row
 /// shows are prefetched ahead of its resolve. Below it they are still in cache when a tile is
-/// shaded and the prefetches are pure cost: prefetching on every frame gave the 10k-triangle
-/// frame 6% more instructions and frame times 1.05x and 1.02x on the 10k- and 100k-triangle
-/// frames (5k and 51k vertices). On the 1M-triangle frame (513k vertices: 14 MB of screen
+/// shaded and the prefetches are pure cost; above it (a 1M-triangle frame's 14 MB of screen
 /// vertices and normals, pushed out of L3 by the 64 MB of set-up triangles written after
-/// them) they cut the frame by 2-5% on one thread (BENCHMARKS.md, "What the twenty-third
-/// sitting changed").
+/// them) they pay (docs/decisions.md, D22).
 pub const PREFETCH_MIN_VERTICES: usize = 1 << 17;
 
 /// Prefetches the vertex attributes that the resolve reads (screen `1/w`, the second
@@ -175,12 +172,11 @@ pub const PREFETCH_MIN_VERTICES: usize = 1 << 17;
 /// pixel of each segment of tile row `y` (`w` pixels wide), so that a tile row resolved
 /// [`PREFETCH_ROWS_AHEAD`] rows later finds them in cache. A small triangle covers two or
 /// three rows, so one missed on a row is usually caught on the next, and its neighbours share
-/// most of its vertices' lines. One pixel per segment: two, four or eight per segment found
-/// more triangles but cost more than they saved on the 1M-triangle frame.
+/// most of its vertices' lines. One pixel per segment: more per segment find more triangles
+/// but cost more than they save (docs/decisions.md, D21).
 ///
-/// On the 1M-triangle frame a plane-cache miss waited for these reads: without them (a
-/// wrong image) the resolve and shading took 27% less time, against 2% less without the
-/// read of the set-up triangle alone.
+/// On a 1M-triangle frame a plane-cache miss waits for these reads far more than for the
+/// set-up triangle or the plane arithmetic (docs/decisions.md, D20).
 #[inline(always)]
 pub fn prefetch_row_vertices(src: &SurfaceSource, buf: &TileBuffers, y: usize, w: usize) {
     let Some(row) = buf.id.get(y * TILE_SIZE..y * TILE_SIZE + w) else {
@@ -278,8 +274,8 @@ fn resolve_triangle(
 /// Resolves the 8 pixels of tile row `y` starting at tile column `x` (a multiple of 8):
 /// `None` when none is covered. Uncovered lanes repeat a covered lane's data.
 ///
-/// Inlined into the shading loop: returned through memory, the 232-byte segment cost a
-/// store-forwarding stall per segment (5% of a 10k-triangle frame).
+/// Inlined into the shading loop: returned through memory, the 232-byte segment costs a
+/// store-forwarding stall per segment (docs/decisions.md, D24).
 #[inline(always)]
 #[must_use]
 pub fn resolve_segment(

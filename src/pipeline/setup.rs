@@ -33,7 +33,7 @@ use crate::scene::camera::Viewport;
 
 /// `a.map(f)` for the three vertices of a triangle, written out: the standard library's
 /// array `map` goes through a drain guard that the optimizer does not always see through, and
-/// on the per-triangle paths that cost a fifth of a frame in copies.
+/// on the per-triangle paths that costs copies (docs/decisions.md, D10).
 #[inline(always)]
 pub(crate) fn map3<T, U>(a: [T; 3], mut f: impl FnMut(T) -> U) -> [U; 3] {
     let [x, y, z] = a;
@@ -56,7 +56,7 @@ const _: () = assert!(CHUNK_TRIANGLES * (crate::pipeline::clip::MAX_CLIPPED - 2)
 /// lazy attribute setup.
 ///
 /// Exactly one 64-byte cache line, aligned to one: the rasterizer and the resolve read one
-/// line per triangle (at 76 bytes, most triangles straddled two).
+/// line per triangle; at 76 bytes most would straddle two (docs/decisions.md, D40).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(64))]
 pub struct RasterTri {
@@ -324,7 +324,7 @@ pub fn setup_chunk_into(
         }
         let facing = Facing8::new(ctx, &batch);
         // Where solids are seen from outside, about half the batches: eight hidden faces,
-        // passed before the rest of their setup.
+        // passed before the rest of their setup (docs/decisions.md, D6).
         if n == BATCH && inside & facing.skipped_hidden() == u8::MAX {
             stats.input += BATCH as u64;
             stats.hidden += BATCH as u64;
@@ -457,9 +457,10 @@ impl Setup8 {
         grid: &TileGrid,
     ) {
         let bit = 1u8 << k;
-        // The set-up triangles leave the 2 MiB L2 (64 MB per 1M triangles): claim the line
-        // to be written ahead, so the store does not wait for the line to be read in (where
-        // the vector has the room: always from the second frame of a `Renderer` on).
+        // The set-up triangles leave L2 (64 MB per 1M triangles): claim the line to be
+        // written ahead, so the store does not wait for the line to be read in (where the
+        // vector has the room: always from the second frame of a `Renderer` on;
+        // docs/decisions.md, D3).
         if let Some(ahead) = raster.spare_capacity_mut().get(WRITE_AHEAD) {
             crate::simd::prefetch::prefetch_for_write(ahead);
         }
@@ -479,8 +480,8 @@ impl Setup8 {
         if self.covers & bit == 0 {
             return;
         }
-        // The box is read before the copy: pushing first and boxing the copy cost 9 M
-        // instructions more per 1M-triangle frame (`benches/frame_instructions.py`).
+        // The box is read before the copy: pushing first and boxing the copy costs more
+        // instructions (docs/decisions.md, D8).
         let tri = &self.tris[k];
         runs.push(grid.tiles_of(tri.bbox.map(i32::from)));
         raster.push(*tri);

@@ -8,11 +8,10 @@
 //! chunk rather than one per tile; setup hands them over as runs of consecutive triangles per
 //! tile ([`TileRuns`]), so the sort moves runs, not triangles.
 //!
-//! Tile size: 128 x 128, chosen by measurement (BENCHMARKS.md, "Tile size"): against 64 and
-//! 32 it cut the rasterization time of the 1M-triangle frame by 14% and 29% (fewer triangles
-//! straddle tile borders, so fewer are set up per tile and binned twice), and the whole
-//! 1920x1080 frames on 2 threads by 0-7%; a tile's depth and triangle-id buffers (128 KiB)
-//! stay in the 2 MiB L2, and a 1080p frame still has 135 tiles to share between the cores.
+//! Tile size: 128 x 128, chosen by measurement (docs/decisions.md, D1). Fewer triangles
+//! straddle tile borders than with 32 or 64, so fewer are binned and rasterized twice. A
+//! tile's depth and triangle-id buffers (128 KiB) fit in L2, and a 1080p frame still has 135
+//! tiles to share between the cores.
 
 /// Tile side in pixels.
 pub const TILE_SIZE: usize = 128;
@@ -129,9 +128,8 @@ const NO_RECT: TileRect = TileRect {
 ///
 /// Consecutive triangles of a mesh mostly fall in the same single tile, so a chunk of 8192
 /// triangles makes a few hundred runs, and [`Bins::rebuild`] sorts those instead of every
-/// triangle (binning 1M triangles one by one took 5% of the frame). A triangle over several
-/// tiles extends the open run if that run's tile is among them, and gets a run of its own in
-/// each of the others.
+/// triangle (docs/decisions.md, D9). A triangle over several tiles extends the open run if
+/// that run's tile is among them, and gets a run of its own in each of the others.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct TileRuns {
     /// Closed runs, each tile's in order of their triangles.

@@ -14,9 +14,8 @@ use crate::simd::{F32x8, LANES, Mask8, Power, Vec3x8, pack_rgba8};
 
 /// Lights the SIMD kernel evaluates phase by phase (see `Lighting8::shade`). Two, not four:
 /// four lights' values do not fit AVX2's 16 registers beside the point's, and the spills
-/// cost more than the extra overlap gains (shade bench on an AMD EPYC, Zen 3: 4 lights
-/// 105 -> 115 Mpx/s, 8 lights 52 -> 65; one light per group: 105 and 61). The 16-lane
-/// AVX-512 kernel (`shade16`), with 32 registers, keeps groups of four.
+/// cost more than the extra overlap gains (docs/decisions.md, D28). The 16-lane AVX-512
+/// kernel (`kernel16`), with 32 registers, keeps groups of four.
 pub(crate) const LIGHT_GROUP: usize = 2;
 
 /// The material a side is lit with, resolved once: for a two-sided back face the back
@@ -168,8 +167,7 @@ impl Lighting8 {
     /// The lights are evaluated in groups, phase by phase: first every light's geometry (`l`,
     /// `n.l`, the specular base, the gain), then all the powers, then the sums. Each phase is
     /// made of short independent chains, which the processor overlaps far better than one
-    /// long chain per light (two square roots, a division and a power); measured 30% faster
-    /// than light after light (BENCHMARKS.md).
+    /// long chain per light (docs/decisions.md, D29).
     #[inline(always)]
     pub(crate) fn shade(
         &self,
@@ -283,8 +281,8 @@ pub(crate) struct LightProducts {
 }
 
 /// [`LightProducts`] broadcast to 8 lanes, as the one-side kernel reads them: each term's
-/// multiply-add takes its factor straight from memory (on AVX2's 16 registers the broadcasts
-/// were separate instructions, 6 per light and segment).
+/// multiply-add takes its factor straight from memory (on AVX2's 16 registers each broadcast
+/// would be a separate instruction: docs/decisions.md, D30).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct LightProducts8 {
     pub(crate) diffuse: Vec3x8,
@@ -480,7 +478,7 @@ pub(crate) fn light_terms(
             let d = len2 * inv;
             // The estimate alone: the light's terms scale linearly with the gain, so its
             // relative error (at most 1.5 * 2^-12) moves a channel by at most 0.1 of a
-            // quantization step (docs/decisions.md, the attenuation's reciprocal).
+            // quantization step (docs/decisions.md, D33).
             gain = d.mul_add(c, b).mul_add(d, a).recip_estimate();
         }
         n_dot_l = n.dot(to_light) * inv;
@@ -492,7 +490,7 @@ pub(crate) fn light_terms(
     }
     let base = if one.blinn {
         // A refined rsqrt, and the attenuation above a reciprocal estimate: no square root
-        // or division per light, whose one unit would be the bottleneck (docs/decisions.md).
+        // or division per light, whose one unit would be the bottleneck (docs/decisions.md, D32).
         let len2 = l_dot_v
             .mul_add(F32x8::splat(2.0), F32x8::splat(2.0))
             .max(F32x8::splat(1e-12));

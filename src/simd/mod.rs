@@ -10,9 +10,9 @@
 //!
 //! `wide` chooses its instructions when the crate is compiled: with AVX2 and FMA enabled
 //! (`-C target-cpu=x86-64-v3`, this repository's default, see `.cargo/config.toml` and
-//! `docs/decisions.md`) an `F32x8` is one 256-bit register and `mul_add` one FMA; on a plain x86-64
-//! build it is two SSE halves. Results differ between the builds by rounding only; both are
-//! tested against the scalar reference.
+//! docs/decisions.md, D37) an `F32x8` is one 256-bit register and `mul_add` one FMA; on a
+//! plain x86-64 build it is two SSE halves. Results differ between the builds by rounding
+//! only; both are tested against the scalar reference.
 //!
 //! Approximations and their bounds:
 //! - [`F32x8::rsqrt`]: the hardware estimate (about 12 bits) refined by one Newton step, to
@@ -495,12 +495,11 @@ pub fn depth_test8(
     };
     // Both arrays are read and written whole (they are the tile's own), but not as
     // `store(select(closer, new, load))`: LLVM turns that form into a masked store
-    // (`vmaskmovps`), which AMD's Zen cores run microcoded; on Zen 3 the two masked stores
-    // were most of the rasterizer's time (the 10k frame's raster 18.9 -> 6.5 ms without
-    // them). Masked-off lanes get `z = +inf`, so the depth is `min` (`minps(a, b)` is
-    // `a < b ? a : b`: the same lanes as `closer`, NaN included) and the ids an and/xor
-    // merge; both compile to plain stores (`objdump -d` of the release binary shows no
-    // `maskmov` in `raster_as`).
+    // (`vmaskmovps`), which AMD's Zen cores run microcoded, and which dominated the
+    // rasterizer's time on Zen 3 (docs/decisions.md, D17). Masked-off lanes get `z = +inf`,
+    // so the depth is `min` (`minps(a, b)` is `a < b ? a : b`: the same lanes as `closer`,
+    // NaN included) and the ids an and/xor merge; both compile to plain stores (`objdump -d`
+    // of the release binary shows no `maskmov` in `raster_as`).
     let old = f32x8::new(*d);
     let z = mask.0.select(z.0, f32x8::splat(f32::INFINITY));
     let closer = z.simd_lt(old);

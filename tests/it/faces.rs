@@ -264,8 +264,8 @@ fn every_mode_lights_both_faces_like_the_reference() {
     assert_eq!(report.len(), 72);
 }
 
-/// The bug this file was written for: Gouraud back faces took the front colors (lit with the
-/// outward normal, dark inside the tube). Their pixels now show the back material's colors.
+/// Gouraud back faces take the back material's colors, not the front colors lit with the
+/// outward normal (which look dark inside the tube).
 #[test]
 fn gouraud_back_faces_show_their_back_colors() {
     let text = TUBE.replace(

@@ -194,8 +194,8 @@ proptest! {
     }
 }
 
-/// On this project's benchmark machine (AVX-512) the pair path is the 16-lane kernel: if
-/// detection broke, the proptest above would quietly test the 8-lane kernel twice.
+/// On a CPU with AVX-512 F, DQ, VL and BW the pair path is the 16-lane kernel: if detection
+/// broke, the proptest above would quietly test the 8-lane kernel twice.
 #[test]
 fn avx512_is_detected_where_the_cpu_has_it() {
     #[cfg(target_arch = "x86_64")]
