@@ -122,6 +122,7 @@ def main():
     ap.add_argument("--specula", default=os.path.join(ROOT, "target", "release", "specula"))
     ap.add_argument("--update", action="store_true", help="record the current pixels")
     args = ap.parse_args()
+    args.specula = os.path.abspath(args.specula)
     want = {}
     if os.path.exists(HASHES) and not args.update:
         for line in open(HASHES, encoding="utf-8"):
