@@ -1,7 +1,6 @@
 //! The output image: 8-bit RGB rows, row 0 at the top, assembled from the tiles (quantized by
-//! [`crate::model::color`]). PNG files are written through a temporary file in the same
-//! directory and renamed into place, so a failed write never leaves a truncated image and
-//! never replaces an existing one.
+//! [`crate::model::color`]). Files are written atomically ([`write_atomically`]), so a failed
+//! or killed write never leaves a truncated image and never replaces an existing one.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -107,10 +106,15 @@ impl Framebuffer {
     }
 }
 
-/// Writes `path` through a temporary file in the same directory, renamed into place once
-/// `body` has written all of it: a failed or killed write leaves any existing file as it was
-/// and removes its temporary file (a killed process leaves a `.NAME.PID.tmp` behind only if
-/// it dies between creating and renaming it).
+/// Writes `path` atomically: `body` writes the whole file first, and only then does it
+/// appear under its name, replacing any existing file in one rename. A failed or killed
+/// write leaves an existing file as it was.
+///
+/// On Linux the file is written unnamed (`O_TMPFILE` in the same directory), so a process
+/// killed mid-write (SIGKILL, a farm's preemption) leaves nothing behind; it is linked under a
+/// temporary name and renamed into place only once complete. Where the file system has no
+/// `O_TMPFILE`, and on other systems, it is written as `.NAME.PID.tmp` and renamed; a failed
+/// write removes that file, a killed one can leave it.
 ///
 /// # Errors
 /// [`WriteError`] naming the path: the file's creation, `body`'s error, or the rename.
@@ -131,18 +135,26 @@ pub fn write_atomically(
         .file_name()
         .map_or("out".into(), |n| n.to_string_lossy().into_owned());
     let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let result = File::create(&tmp)
-        .map_err(image::ImageError::IoError)
-        .and_then(|file| {
-            let mut w = BufWriter::new(file);
-            body(&mut w)?;
-            w.into_inner()
-                .map_err(|e| image::ImageError::IoError(e.into_error()))?
-                .sync_all()
-                .map_err(image::ImageError::IoError)
-        });
+    let (file, named) = match unnamed_file(dir) {
+        Some(file) => (Ok(file), false),
+        None => (File::create(&tmp), true),
+    };
+    let result = file.map_err(image::ImageError::IoError).and_then(|file| {
+        let mut w = BufWriter::new(file);
+        body(&mut w)?;
+        let file = w
+            .into_inner()
+            .map_err(|e| image::ImageError::IoError(e.into_error()))?;
+        file.sync_all().map_err(image::ImageError::IoError)?;
+        if !named {
+            link_unnamed(&file, &tmp).map_err(image::ImageError::IoError)?;
+        }
+        Ok(())
+    });
     if let Err(source) = result {
-        let _ = std::fs::remove_file(&tmp);
+        if named {
+            let _ = std::fs::remove_file(&tmp);
+        }
         return Err(match source {
             image::ImageError::IoError(e) => io(e),
             other => WriteError::Encode {
@@ -155,6 +167,37 @@ pub fn write_atomically(
         let _ = std::fs::remove_file(&tmp);
         io(e)
     })
+}
+
+/// An unnamed file in `dir` (`O_TMPFILE`), or `None` where the system or the file system
+/// has none.
+#[cfg(target_os = "linux")]
+fn unnamed_file(dir: &Path) -> Option<File> {
+    use rustix::fs::{CWD, Mode, OFlags, openat};
+    let flags = OFlags::TMPFILE | OFlags::WRONLY | OFlags::CLOEXEC;
+    openat(CWD, dir, flags, Mode::from_raw_mode(0o644))
+        .ok()
+        .map(File::from)
+}
+
+#[cfg(not(target_os = "linux"))]
+fn unnamed_file(_: &Path) -> Option<File> {
+    None
+}
+
+/// Gives the unnamed `file` the name `tmp` (through `/proc/self/fd`, as `open(2)` describes
+/// for `O_TMPFILE`).
+#[cfg(target_os = "linux")]
+fn link_unnamed(file: &File, tmp: &Path) -> std::io::Result<()> {
+    use rustix::fs::{AtFlags, CWD, linkat};
+    use std::os::fd::AsRawFd as _;
+    let proc = format!("/proc/self/fd/{}", file.as_raw_fd());
+    linkat(CWD, proc.as_str(), CWD, tmp, AtFlags::SYMLINK_FOLLOW).map_err(std::io::Error::from)
+}
+
+#[cfg(not(target_os = "linux"))]
+fn link_unnamed(_: &File, _: &Path) -> std::io::Result<()> {
+    Err(std::io::Error::other("no unnamed files off Linux"))
 }
 
 /// The frame as the tiles render it: tile after tile, each a `TILE_SIZE x TILE_SIZE` block

@@ -4,6 +4,7 @@
 //! In reading order: the camera and the meshes, then the types that hold them, then the
 //! parser that builds those types from a file.
 
+pub mod file;
 pub mod camera;
 pub mod mesh;
 mod types;

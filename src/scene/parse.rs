@@ -20,6 +20,7 @@ use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
 use toml::Spanned;
 
 use super::camera::{Camera, CameraError};
+use super::file::{MAX_SCENE_BYTES, read_regular};
 use super::mesh::generators::Generator;
 use super::mesh::obj::load_obj;
 use super::mesh::{Mesh, NormalsMode};
@@ -39,7 +40,7 @@ impl Scene {
         if path.is_dir() {
             return Err(SceneError::IsDirectory { path: display });
         }
-        let bytes = std::fs::read(path).map_err(|source| SceneError::Io {
+        let bytes = read_regular(path, MAX_SCENE_BYTES).map_err(|source| SceneError::Io {
             path: display.clone(),
             source,
         })?;

@@ -8,6 +8,7 @@ mod core_props;
 mod diagram;
 mod explain;
 mod faces;
+mod hardening;
 mod hidden_faces;
 mod kernel;
 mod mesh;

@@ -49,6 +49,7 @@ use glam::{DVec3, Vec3};
 use super::triangulate::triangulate;
 use super::{FALLBACK_NORMAL, Mesh, NormalsMode};
 use crate::model::normals::{polygon_normal, vertex_normals};
+use crate::scene::file::{MAX_MESH_BYTES, read_regular};
 
 /// A syntax or reference error in OBJ text, at a 1-based line.
 ///
@@ -117,7 +118,7 @@ pub fn load_obj(path: &Path, mode: NormalsMode) -> Result<Mesh, MeshError> {
             path: path.to_path_buf(),
         });
     }
-    let bytes = std::fs::read(path).map_err(|source| MeshError::Io {
+    let bytes = read_regular(path, MAX_MESH_BYTES).map_err(|source| MeshError::Io {
         path: path.to_path_buf(),
         source,
     })?;

@@ -1,0 +1,139 @@
+//! Inputs that are not files, and writes that are killed: a clear error or an untouched
+//! output, never a hang, a crash or a half-written file.
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use crate::common::{specula, stderr, temp_dir, write};
+
+/// Runs `specula args` with a deadline: an input that is not a regular file must fail fast,
+/// not block on a read that never ends.
+fn run_with_deadline(args: &[&str]) -> std::process::Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_specula"))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run specula");
+    let start = Instant::now();
+    while child.try_wait().expect("wait").is_none() {
+        if start.elapsed() > Duration::from_secs(20) {
+            let _ = child.kill();
+            panic!("specula {args:?} still running after 20 s");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().expect("output")
+}
+
+#[test]
+fn devices_and_fifos_are_errors_not_endless_reads() {
+    let dir = temp_dir("hardening-devices");
+    let out = dir.join("o.png");
+    let out_s = out.to_str().unwrap();
+    let fifo = dir.join("pipe.obj");
+    let have_fifo = Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .is_ok_and(|s| s.success());
+    let mut cases = vec![("/dev/zero".to_string(), "/dev/zero")];
+    if have_fifo {
+        cases.push((fifo.display().to_string(), "pipe.obj"));
+    }
+    for (mesh, shown) in &cases {
+        let scene = write(&dir, "s.toml", &format!("[[objects]]\nmesh = \"{mesh}\"\n"));
+        let o = run_with_deadline(&["render", scene.to_str().unwrap(), "-o", out_s]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{mesh}: {err}");
+        assert!(
+            err.contains("s.toml:2:") && err.contains(shown) && err.contains("not a regular file"),
+            "{mesh}: {err}"
+        );
+        assert!(!out.exists());
+    }
+    // A scene path that is a device.
+    let o = run_with_deadline(&["render", "/dev/zero", "-o", out_s]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("/dev/zero") && err.contains("not a regular file"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// The entries of `dir` other than `keep`.
+fn others(dir: &Path, keep: &str) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n != keep)
+        .collect()
+}
+
+/// Whether process `pid` has a file open in `dir` (its output being written).
+fn writing_in(pid: u32, dir: &Path) -> bool {
+    let Ok(fds) = std::fs::read_dir(format!("/proc/{pid}/fd")) else {
+        return false;
+    };
+    fds.filter_map(Result::ok)
+        .filter_map(|fd| std::fs::read_link(fd.path()).ok())
+        .any(|target| target.starts_with(dir))
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn a_render_killed_mid_write_leaves_the_old_file_and_nothing_else() {
+    let dir = temp_dir("hardening-kill");
+    let out = dir.join("big.png");
+    std::fs::write(&out, b"the previous render").unwrap();
+    // A large image: its PNG takes long enough to encode that the write can be caught.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_specula"))
+        .args([
+            "render",
+            "-o",
+            out.to_str().unwrap(),
+            "--width",
+            "6000",
+            "--height",
+            "6000",
+        ])
+        .args(["--quiet"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("run specula");
+    let start = Instant::now();
+    let caught = loop {
+        if writing_in(child.id(), &dir) {
+            break true;
+        }
+        if child.try_wait().unwrap().is_some() || start.elapsed() > Duration::from_secs(60) {
+            break false;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    };
+    child.kill().unwrap(); // SIGKILL
+    let _ = child.wait();
+    assert!(
+        caught,
+        "the render ended before its output was being written"
+    );
+    assert_eq!(std::fs::read(&out).unwrap(), b"the previous render");
+    assert_eq!(others(&dir, "big.png"), Vec::<String>::new(), "left behind");
+    // An uninterrupted render replaces the file.
+    let o = specula(&[
+        "render",
+        "-o",
+        out.to_str().unwrap(),
+        "--width",
+        "64",
+        "--height",
+        "48",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::read(&out).unwrap().starts_with(b"\x89PNG"));
+    assert_eq!(others(&dir, "big.png"), Vec::<String>::new());
+    std::fs::remove_dir_all(dir).unwrap();
+}
