@@ -69,6 +69,39 @@ fn explain_shows_what_the_pixel_shows_in_every_mode() {
     );
 }
 
+/// With the scalar kernel the pixel is the reference itself: per-pixel and flat shading's
+/// explained color quantizes to exactly the written pixel, Gouraud's interpolation to within
+/// 1/255.
+#[test]
+fn with_the_scalar_kernel_explain_is_exact() {
+    let mut checked = 0;
+    for path in example_scenes() {
+        for mode in [ShadingMode::Phong, ShadingMode::Gouraud, ShadingMode::Flat] {
+            let mut scene = Scene::load(&path).unwrap();
+            scene.shading = mode;
+            let prepared = prepare(&scene, Kernel::Scalar, &mut StageTimes::default());
+            let (w, h) = (scene.image.width as usize, scene.image.height as usize);
+            for (gx, gy) in (1..10).flat_map(|gx| (1..8).map(move |gy| (gx, gy))) {
+                let (x, y) = (w * gx / 10, h * gy / 8);
+                let e = explain_prepared(&scene, &prepared, x, y, Kernel::Scalar, (1.0, 1.5))
+                    .unwrap();
+                let Some(s) = &e.surface else { continue };
+                let at = format!("{} {mode:?} ({x}, {y})", path.display());
+                let srgb = scene.image.srgb;
+                match &s.gouraud {
+                    Some(g) => {
+                        let d = channel_diff(quantize_rgb(g.color(), srgb), e.rgb8);
+                        assert!(d <= 1, "{at}: {:?} vs {:?}", g.color(), e.rgb8);
+                    }
+                    None => assert_eq!(quantize_rgb(s.shading.color, srgb), e.rgb8, "{at}"),
+                }
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 500, "{checked} surface pixels");
+}
+
 #[test]
 fn gouraud_json_carries_the_vertex_colors_and_weights() {
     let path = example_scenes()
