@@ -83,8 +83,8 @@ fn with_the_scalar_kernel_explain_is_exact() {
             let (w, h) = (scene.image.width as usize, scene.image.height as usize);
             for (gx, gy) in (1..10).flat_map(|gx| (1..8).map(move |gy| (gx, gy))) {
                 let (x, y) = (w * gx / 10, h * gy / 8);
-                let e = explain_prepared(&scene, &prepared, x, y, Kernel::Scalar, (1.0, 1.5))
-                    .unwrap();
+                let e =
+                    explain_prepared(&scene, &prepared, x, y, Kernel::Scalar, (1.0, 1.5)).unwrap();
                 let Some(s) = &e.surface else { continue };
                 let at = format!("{} {mode:?} ({x}, {y})", path.display());
                 let srgb = scene.image.srgb;
