@@ -103,22 +103,33 @@ pub fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
 pub fn hit_triangles(origin: Vec3, dir: Vec3, tris: &[[Vec3; 3]]) -> Option<(usize, [f32; 3])> {
     let mut best: Option<(f32, usize, [f32; 3])> = None;
     for (i, t) in tris.iter().enumerate() {
-        let (e1, e2) = (t[1] - t[0], t[2] - t[0]);
-        let p = dir.cross(e2);
-        let det = e1.dot(p);
-        if det.abs() < 1e-12 {
-            continue;
-        }
-        let s = origin - t[0];
-        let u = s.dot(p) / det;
-        let q = s.cross(e1);
-        let v = dir.dot(q) / det;
-        let d = e2.dot(q) / det;
-        if u >= 0.0 && v >= 0.0 && u + v <= 1.0 && d > 0.0 && best.is_none_or(|b| d < b.0) {
-            best = Some((d, i, [1.0 - u - v, u, v]));
+        if let Some((d, w)) = ray_plane_hit(origin, dir, *t)
+            && w.iter().all(|&c| c >= 0.0)
+            && d > 0.0
+            && best.is_none_or(|b| d < b.0)
+        {
+            best = Some((d, i, w));
         }
     }
     best.map(|(_, i, w)| (i, w))
+}
+
+/// Where a ray meets the plane of triangle `t` (Moller-Trumbore): the distance along `dir`
+/// and the barycentric weights `(w0, w1, w2)` of the hit, negative outside the triangle.
+/// `None` when the ray runs along the plane.
+pub fn ray_plane_hit(origin: Vec3, dir: Vec3, t: [Vec3; 3]) -> Option<(f32, [f32; 3])> {
+    let (e1, e2) = (t[1] - t[0], t[2] - t[0]);
+    let p = dir.cross(e2);
+    let det = e1.dot(p);
+    if det.abs() < 1e-12 {
+        return None;
+    }
+    let s = origin - t[0];
+    let u = s.dot(p) / det;
+    let q = s.cross(e1);
+    let v = dir.dot(q) / det;
+    let d = e2.dot(q) / det;
+    Some((d, [1.0 - u - v, u, v]))
 }
 
 /// Every scene file under `examples/`, sorted.

@@ -12,7 +12,7 @@
 //! within a small margin of an edge, or of the near plane's cut, are left out: which
 //! triangle owns them is the fill rule's business, tested elsewhere.
 
-use crate::common::{channel_diff, pixel_ray, render_default, scene};
+use crate::common::{channel_diff, pixel_ray, ray_plane_hit, render_default, scene};
 use glam::Vec3;
 use specula::color::quantize_rgb;
 use specula::lighting::Facing;
@@ -137,18 +137,10 @@ fn trace(
     // The nearest distance at which a ray passes close to an edge of a drawn triangle.
     let mut nearest_edge = f32::INFINITY;
     for (i, t) in tris.iter().enumerate() {
-        let (e1, e2) = (t.p[1] - t.p[0], t.p[2] - t.p[0]);
-        let q = dir.cross(e2);
-        let det = e1.dot(q);
-        if det.abs() < 1e-9 {
+        let Some((d, w)) = ray_plane_hit(eye, dir, t.p) else {
             continue;
-        }
-        let s = eye - t.p[0];
-        let u = s.dot(q) / det;
-        let r = s.cross(e1);
-        let v = dir.dot(r) / det;
-        let d = e2.dot(r) / det;
-        let w = [1.0 - u - v, u, v];
+        };
+        let (e1, e2) = (t.p[1] - t.p[0], t.p[2] - t.p[0]);
         let depth = (dir * d).dot(forward);
         // Counter-clockwise on screen (front) when the winding normal faces the eye.
         let facing = if e1.cross(e2).dot(dir) < 0.0 {
