@@ -13,7 +13,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use specula::pipeline::raster::TileBuffers;
+use specula::pipeline::raster::TileSamples;
 use specula::pipeline::resolve::PlaneCache;
 use specula::render::Kernel;
 use specula::render::{
@@ -72,14 +72,14 @@ fn raster(c: &mut Criterion) {
     for name in SCENES {
         let scene = load(name);
         let prepared = prepare(&scene, Kernel::Simd, &mut StageTimes::default());
-        let mut buffers = TileBuffers::new(false);
+        let mut buffers = prepared.tile_buffers(false);
         g.throughput(Throughput::Elements(scene.triangle_count() as u64));
         g.bench_function(name, |b| {
             b.iter(|| {
                 for t in 0..prepared.grid.len() {
                     prepared.raster_as(Isa::Detect, t, &mut buffers);
                 }
-                buffers.depth[0]
+                buffers.planes[0].depth[0]
             });
         });
     }
@@ -94,9 +94,9 @@ fn shade_frame(c: &mut Criterion) {
     g.sample_size(10).measurement_time(Duration::from_secs(5));
     let scene = load("perf_100k");
     let prepared = prepare(&scene, Kernel::Simd, &mut StageTimes::default());
-    let tiles: Vec<TileBuffers> = (0..prepared.grid.len())
+    let tiles: Vec<TileSamples> = (0..prepared.grid.len())
         .map(|t| {
-            let mut b = TileBuffers::new(false);
+            let mut b = prepared.tile_buffers(false);
             prepared.raster(t, &mut b);
             b
         })

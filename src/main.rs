@@ -70,6 +70,10 @@ struct ExplainArgs {
     /// Override the image height.
     #[arg(long, value_name = "H")]
     height: Option<u32>,
+    /// Samples per pixel (multisample anti-aliasing: 1, 4, 8 or 16; overrides `[image]
+    /// samples`).
+    #[arg(long, value_name = "N", value_parser = parse_samples)]
+    samples: Option<u32>,
 }
 
 #[derive(clap::Args)]
@@ -162,6 +166,10 @@ struct RenderArgs {
     /// Override the image height.
     #[arg(long, value_name = "H")]
     height: Option<u32>,
+    /// Samples per pixel (multisample anti-aliasing: 1, 4, 8 or 16; overrides `[image]
+    /// samples`).
+    #[arg(long, value_name = "N", value_parser = parse_samples)]
+    samples: Option<u32>,
     /// Worker threads (default: one per core).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..=256))]
     threads: Option<u16>,
@@ -240,13 +248,25 @@ fn load_scene(
     path: Option<&Path>,
     width: Option<u32>,
     height: Option<u32>,
+    samples: Option<u32>,
 ) -> Result<Scene, Failure> {
     let mut scene = match path {
         Some(p) => Scene::load(p).map_err(Failure::input)?,
         None => Scene::default_scene(),
     };
     scene.set_size(width, height).map_err(Failure::input)?;
+    if let Some(n) = samples {
+        scene.image.samples = n;
+    }
     Ok(scene)
+}
+
+/// `--samples`: one of the standard sample counts.
+fn parse_samples(s: &str) -> Result<u32, String> {
+    s.parse::<u32>()
+        .ok()
+        .filter(|n| specula::scene::SAMPLE_COUNTS.contains(n))
+        .ok_or_else(|| format!("`{s}` samples per pixel: expected 1, 4, 8 or 16"))
 }
 
 fn thread_pool(threads: Option<u16>) -> Result<rayon::ThreadPool, Failure> {
@@ -341,7 +361,7 @@ fn run_render(args: &RenderArgs, quiet: bool) -> Result<(), Failure> {
             "-o - and --json both write to standard output; expected one of them (write the PNG to a file, or drop --json)",
         ));
     }
-    let mut scene = load_scene(args.scene.as_deref(), args.width, args.height)?;
+    let mut scene = load_scene(args.scene.as_deref(), args.width, args.height, args.samples)?;
     scene.skip_hidden_faces = !args.draw_hidden_faces;
     let pool = thread_pool(args.threads)?;
     let kernel = kernel_of(args.kernel);
@@ -406,7 +426,7 @@ fn kernel_of(k: KernelArg) -> Kernel {
 }
 
 fn run_explain(args: &ExplainArgs) -> Result<(), Failure> {
-    let scene = load_scene(args.scene.as_deref(), args.width, args.height)?;
+    let scene = load_scene(args.scene.as_deref(), args.width, args.height, args.samples)?;
     let (eta_l, eta_t) = args.eta;
     if !(eta_l.is_finite() && eta_t.is_finite() && eta_l > 0.0 && eta_t > 0.0) {
         return Err(Failure::input(format!(
@@ -596,6 +616,7 @@ fn json_line(
         "triangles": scene.triangle_count(),
         "triangles_drawn": frame.stats.setup.drawn,
         "triangles_hidden": frame.stats.setup.hidden,
+        "samples": scene.image.samples,
         "pixels_shaded": frame.stats.pixels_shaded,
         "frames": times.len(),
         "threads": threads,

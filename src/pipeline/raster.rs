@@ -17,6 +17,7 @@
 //!   depth compare, never a shade.
 
 use crate::pipeline::fixed::{FIXED_HALF, FIXED_ONE};
+use crate::pipeline::samples::SamplePattern;
 use crate::pipeline::setup::{
     LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, is_top_left, raster_tri_to_dwords,
 };
@@ -81,6 +82,48 @@ impl TileBuffers {
     }
 }
 
+/// A tile's buffers for a frame's sample pattern: one [`TileBuffers`] plane per sample (a
+/// plane holds that sample of every pixel of the tile, so the rasterizer's 8-pixel blocks
+/// stay contiguous). With one sample, the plane is the tile's pixel centers.
+#[derive(Clone, Debug)]
+pub struct TileSamples {
+    pattern: SamplePattern,
+    /// Sample `s`'s plane at index `s`.
+    pub planes: Vec<TileBuffers>,
+}
+
+impl TileSamples {
+    /// Cleared planes for every sample of `pattern`, with coverage counting if asked.
+    #[must_use]
+    pub fn new(pattern: SamplePattern, count_coverage: bool) -> Self {
+        Self {
+            pattern,
+            planes: (0..pattern.count())
+                .map(|_| TileBuffers::new(count_coverage))
+                .collect(),
+        }
+    }
+
+    /// The sample pattern.
+    #[must_use]
+    pub fn pattern(&self) -> SamplePattern {
+        self.pattern
+    }
+
+    /// Whether the planes count coverage.
+    #[must_use]
+    pub fn counts_coverage(&self) -> bool {
+        self.planes[0].coverage.is_some()
+    }
+
+    /// Clears every plane for the next tile.
+    pub fn clear(&mut self) {
+        for p in &mut self.planes {
+            p.clear();
+        }
+    }
+}
+
 /// The id a triangle has in the tile's id buffer.
 #[inline]
 #[must_use]
@@ -111,23 +154,39 @@ pub fn triangle(chunks: &[SetupChunk], id: u32) -> Option<(&SetupChunk, &RasterT
 /// on the 1M-triangle frame the set-up triangles come from beyond L2 (docs/decisions.md, D12).
 const PREFETCH_AHEAD: usize = 16;
 
-/// Rasterizes every triangle binned into this tile, chunk after chunk, in order.
+/// Rasterizes every triangle binned into this tile, chunk after chunk, in order, into each
+/// sample's plane: plane `s` tests the pixel centers against the triangles moved by the
+/// pattern's [`SamplePattern::shift`] of `s`, which is exactly sample `s`'s coverage and
+/// depth. One plane at a time, so that only its buffers are written while the tile's
+/// triangles are read once per sample.
 #[inline(always)]
 pub fn raster_tile(
     tile: &TileRectPx,
     tile_index: usize,
     chunks: &[SetupChunk],
-    buf: &mut TileBuffers,
+    samples: &mut TileSamples,
 ) {
-    for (c, chunk) in chunks.iter().enumerate() {
-        raster_list(tile, c, &chunk.raster, chunk.bins.tile(tile_index), buf);
+    let pattern = samples.pattern;
+    for (s, buf) in samples.planes.iter_mut().enumerate() {
+        let shift = pattern.shift(s);
+        for (c, chunk) in chunks.iter().enumerate() {
+            raster_list(
+                tile,
+                c,
+                &chunk.raster,
+                chunk.bins.tile(tile_index),
+                buf,
+                shift,
+            );
+        }
     }
 }
 
 /// Rasterizes the triangles `list` (indices into `raster`, the set-up triangles of chunk
 /// `chunk`) in order, for [`raster_tile`]: eight at a time through [`SmallSetup8`], then each
 /// by the small path ([`raster_small`]) or [`raster_triangle`]; the same fragments as
-/// [`raster_triangle`] on each in turn.
+/// [`raster_triangle`] on each in turn, moved by `shift` (fixed point; see
+/// [`raster_tile`]).
 #[inline(always)]
 fn raster_list(
     tile: &TileRectPx,
@@ -135,6 +194,7 @@ fn raster_list(
     raster: &[RasterTri],
     list: &[u32],
     buf: &mut TileBuffers,
+    shift: [i32; 2],
 ) {
     for (g, group) in list.chunks(LANES).enumerate() {
         // Eight triangles' small-path preambles at once (a last, partial group padded
@@ -153,7 +213,7 @@ fn raster_list(
             pick(6),
             pick(7),
         ];
-        let set = SmallSetup8::new(tile, &tris);
+        let set = SmallSetup8::new(tile, &tris, shift);
         for (k, &local) in group.iter().enumerate() {
             if let Some(&ahead) = list.get(g * LANES + k + PREFETCH_AHEAD) {
                 prefetch(&raster[ahead as usize]);
@@ -169,6 +229,7 @@ fn raster_list(
                     raster_small::<false>(&mut target, &edges, &span);
                 }
             } else if set.large & bit != 0 {
+                let tri = &tri.shifted(shift);
                 if buf.coverage.is_some() {
                     raster_triangle::<true>(tile, tri, id, buf);
                 } else {
@@ -208,8 +269,10 @@ struct SmallSetup8 {
 }
 
 impl SmallSetup8 {
+    /// The preambles of `tris` moved by `shift` (fixed point, the same for all; their boxes
+    /// are not moved: they hold every sample's pixels).
     #[inline(always)]
-    fn new(tile: &TileRectPx, tris: &[&RasterTri; LANES]) -> Self {
+    fn new(tile: &TileRectPx, tris: &[&RasterTri; LANES], shift: [i32; 2]) -> Self {
         use wide::{i32x8, u32x8};
         // Each triangle's 16 dwords as two rows, transposed into one vector per field.
         let rows = |second: bool| {
@@ -220,7 +283,11 @@ impl SmallSetup8 {
             .map(wide::bytemuck::cast::<u32x8, i32x8>)
         };
         let (a, b) = (rows(false), rows(true));
-        let (x, y) = ([a[0], a[1], a[2]], [a[3], a[4], a[5]]);
+        let (sx, sy) = (i32x8::splat(shift[0]), i32x8::splat(shift[1]));
+        let (x, y) = (
+            [a[0] + sx, a[1] + sx, a[2] + sx],
+            [a[3] + sy, a[4] + sy, a[5] + sy],
+        );
         // The box's u16 pairs; the high halves are below 2^15 (image sides at most 16384), so
         // the arithmetic shift is the logical one.
         let low = i32x8::splat(0xffff);
@@ -843,7 +910,7 @@ pub(crate) mod tests {
         let list: Vec<u32> = (0..tris.len() as u32).collect();
         for count in [false, true] {
             let (mut batched, mut single) = (TileBuffers::new(count), TileBuffers::new(count));
-            raster_list(&tile, 3, &tris, &list, &mut batched);
+            raster_list(&tile, 3, &tris, &list, &mut batched, [0, 0]);
             for (i, tri) in tris.iter().enumerate() {
                 let id = triangle_id(3, i as u32);
                 if count {

@@ -23,11 +23,15 @@ use crate::model::color::{pack, quantize_rgb, unpack};
 use crate::model::lighting::Facing;
 use crate::pipeline::fixed::MAX_COORD;
 use crate::pipeline::framebuffer::TiledImage;
-use crate::pipeline::raster::{TILE_PIXELS, TileBuffers, TileRectPx, raster_tile, triangle};
+use crate::pipeline::multisample::{Resolve, RowQueue};
+use crate::pipeline::raster::{
+    TILE_PIXELS, TileBuffers, TileRectPx, TileSamples, raster_tile, triangle,
+};
 use crate::pipeline::resolve::{
     PREFETCH_MIN_VERTICES, PREFETCH_ROWS_AHEAD, PlaneCache, Segment, SurfaceSource,
     prefetch_row_vertices, resolve_segment,
 };
+use crate::pipeline::samples::SamplePattern;
 use crate::pipeline::setup::{
     CHUNK_TRIANGLES, InputTriangle, SetupChunk, SetupContext, SetupStats, VertexSource, map3,
     setup_chunk_into,
@@ -97,7 +101,8 @@ pub struct Frame {
     pub image: TiledImage,
     /// Counters and times.
     pub stats: RenderStats,
-    /// Per-pixel fragment counts (row-major), when asked for.
+    /// Per-sample fragment counts, when asked for: pixels row-major, each pixel's samples
+    /// together (sample `s` of pixel `(x, y)` at `(y * width + x) * samples + s`).
     pub coverage: Option<Vec<u16>>,
 }
 
@@ -122,6 +127,10 @@ pub struct Prepared {
     pub mode: ShadingMode,
     /// The background's packed 8-bit color.
     pub background: u32,
+    /// The background's linear color, clamped to `[0, 1]`.
+    pub background_color: Vec3,
+    /// Where each pixel's samples lie.
+    pub samples: SamplePattern,
     /// First global triangle index of each object, plus the total.
     pub triangle_starts: Vec<usize>,
     /// Projection * view.
@@ -160,12 +169,28 @@ pub struct SurfaceHit {
 }
 
 /// What a pixel of the render is: its written 8-bit value and the surface seen there.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Probe {
     /// The pixel exactly as [`render`] writes it (the same tile code path).
     pub rgb8: [u8; 3],
-    /// `None` for a background pixel.
+    /// `None` for a background pixel. Multisampled: the surface of the share of the most
+    /// samples (the first of equal ones).
     pub surface: Option<SurfaceHit>,
+    /// Multisampled: what covers the pixel's samples, in the order of their first samples
+    /// (empty with one sample per pixel).
+    pub shares: Vec<SampleShare>,
+}
+
+/// A triangle's (or the background's) part of a multisampled pixel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SampleShare {
+    /// The triangle's surface at the pixel center (`None`: the background).
+    pub surface: Option<SurfaceHit>,
+    /// How many of the pixel's samples it covers.
+    pub samples: u32,
+    /// Its linear color at the pixel center, clamped to `[0, 1]`: the pixel is the mean of
+    /// its shares' colors, weighted by their samples, quantized.
+    pub color: Vec3,
 }
 
 /// The barycentric coordinates of `p` (projected onto the triangle's plane) in triangle `w`:
@@ -222,23 +247,74 @@ impl Prepared {
             return None;
         }
         let t = (y / TILE_SIZE) * self.grid.tiles_x + x / TILE_SIZE;
-        let i = (y % TILE_SIZE) * TILE_SIZE + x % TILE_SIZE;
-        let mut buffers = TileBuffers::new(false);
+        let (tx, ty) = (x % TILE_SIZE, y % TILE_SIZE);
+        let i = ty * TILE_SIZE + tx;
+        let mut buffers = self.tile_buffers(false);
         self.raster(t, &mut buffers);
         let mut rgb = vec![0u32; TILE_PIXELS];
         self.shade(t, &buffers, kernel, &mut rgb);
         let rgb8 = unpack(rgb[i]);
-        let id = buffers.id[i];
-        let Some((chunk, tri)) = triangle(&self.chunks, id) else {
+        let planes = &buffers.planes;
+        // The depth of the first sample that holds triangle `id`.
+        let depth_of = |id: u32| {
+            planes
+                .iter()
+                .find(|p| p.id[i] == id)
+                .map_or(1.0, |p| p.depth[i])
+        };
+        if planes.len() == 1 {
+            let id = planes[0].id[i];
             return Some(Probe {
                 rgb8,
-                surface: None,
+                surface: self.surface_at(id, x, y, depth_of(id)),
+                shares: Vec::new(),
             });
-        };
+        }
+        // The pixel's row resolved again, as the tile was, listening for its parts.
+        let rect = self.tile_rect(t);
+        let mut parts = Vec::new();
+        let mut row = vec![0u32; rect.w];
+        self.multisample_resolve(kernel).row(
+            &rect,
+            planes,
+            &mut PlaneCache::new(),
+            &mut RowQueue::default(),
+            ty,
+            &mut row,
+            |px, id, samples, color| {
+                if px == tx {
+                    parts.push((id, samples, color));
+                }
+            },
+        );
+        let shares: Vec<SampleShare> = parts
+            .into_iter()
+            .map(|(id, samples, color)| SampleShare {
+                surface: self.surface_at(id, x, y, depth_of(id)),
+                samples,
+                color,
+            })
+            .collect();
+        // The share of the most samples (the first of equal ones) is what the pixel shows.
+        let surface = shares
+            .iter()
+            .rev()
+            .max_by_key(|s| s.samples)
+            .and_then(|s| s.surface);
+        Some(Probe {
+            rgb8,
+            surface,
+            shares,
+        })
+    }
+
+    /// The surface of triangle `id` at the center of pixel `(x, y)` (extrapolated when the
+    /// center lies outside it), at screen depth `depth`; `None` for [`NO_TRIANGLE`].
+    fn surface_at(&self, id: u32, x: usize, y: usize, depth: f32) -> Option<SurfaceHit> {
+        let (chunk, tri) = triangle(&self.chunks, id)?;
         let object = tri.object();
         let face = tri.face as usize;
         let triangle = face - self.triangle_starts[object];
-        let depth = buffers.depth[i];
         let (px, py) = (x as f32 + 0.5, y as f32 + 0.5);
         let facing = if tri.is_back() {
             Facing::Back
@@ -271,18 +347,15 @@ impl Prepared {
                 (p, self.input_normal(vertices, object, p))
             }
         };
-        Some(Probe {
-            rgb8,
-            surface: Some(SurfaceHit {
-                object,
-                triangle,
-                facing,
-                p,
-                n,
-                depth,
-                vertices,
-                weights: barycentric(world, p),
-            }),
+        Some(SurfaceHit {
+            object,
+            triangle,
+            facing,
+            p,
+            n,
+            depth,
+            vertices,
+            weights: barycentric(world, p),
         })
     }
 
@@ -359,7 +432,7 @@ impl Prepared {
 
     /// [`Prepared::raster`] compiled as `isa` selects: with [`Isa::Detect`], the code a
     /// frame runs (a frame's tiles and the benchmarks of the stage call this).
-    pub fn raster_as(&self, isa: Isa, t: usize, buffers: &mut TileBuffers) {
+    pub fn raster_as(&self, isa: Isa, t: usize, buffers: &mut TileSamples) {
         self.run_as(
             isa,
             RasterTask {
@@ -376,7 +449,7 @@ impl Prepared {
         &self,
         isa: Isa,
         t: usize,
-        buffers: &TileBuffers,
+        buffers: &TileSamples,
         kernel: Kernel,
         rgb: &mut [u32],
         cache: &mut PlaneCache,
@@ -394,16 +467,23 @@ impl Prepared {
         )
     }
 
-    /// Rasterizes tile `t` into `buffers` (cleared first).
+    /// Cleared tile buffers for this frame's sample pattern.
+    #[must_use]
+    pub fn tile_buffers(&self, count_coverage: bool) -> TileSamples {
+        TileSamples::new(self.samples, count_coverage)
+    }
+
+    /// Rasterizes tile `t` into `buffers` (cleared first; made by
+    /// [`Prepared::tile_buffers`]).
     #[inline(always)]
-    pub fn raster(&self, t: usize, buffers: &mut TileBuffers) {
+    pub fn raster(&self, t: usize, buffers: &mut TileSamples) {
         buffers.clear();
         raster_tile(&self.tile_rect(t), t, &self.chunks, buffers);
     }
 
     /// Resolves and shades rasterized tile `t` into its RGB block (`TILE_SIZE` per row),
-    /// returning the number of pixels shaded.
-    pub fn shade(&self, t: usize, buffers: &TileBuffers, kernel: Kernel, rgb: &mut [u32]) -> u64 {
+    /// returning the number of (pixel, triangle) pairs shaded.
+    pub fn shade(&self, t: usize, buffers: &TileSamples, kernel: Kernel, rgb: &mut [u32]) -> u64 {
         self.shade_with(t, buffers, kernel, rgb, &mut PlaneCache::new())
     }
 
@@ -413,11 +493,15 @@ impl Prepared {
     pub fn shade_with(
         &self,
         t: usize,
-        buffers: &TileBuffers,
+        buffers: &TileSamples,
         kernel: Kernel,
         rgb: &mut [u32],
         cache: &mut PlaneCache,
     ) -> u64 {
+        if buffers.planes.len() > 1 {
+            return self.shade_samples(t, &buffers.planes, kernel, rgb, cache);
+        }
+        let buffers = &buffers.planes[0];
         // Two copies of the loop, one without prefetches for frames below
         // `PREFETCH_MIN_VERTICES`: a test of the flag per row costs the small frames
         // instructions (docs/decisions.md, D23).
@@ -426,6 +510,41 @@ impl Prepared {
         } else {
             self.shade_tile::<false>(t, buffers, kernel, rgb, cache)
         }
+    }
+
+    /// The multisample resolve of this frame (see [`crate::pipeline::multisample`]).
+    #[must_use]
+    pub fn multisample_resolve(&self, kernel: Kernel) -> Resolve<'_> {
+        Resolve {
+            src: self.source(),
+            shade: &self.shade,
+            kernel,
+            per_pixel: self.mode == ShadingMode::Phong,
+            background: self.background_color,
+            background_pixel: self.background,
+        }
+    }
+
+    /// [`Prepared::shade_with`] of a multisampled tile (`planes`: one per sample).
+    fn shade_samples(
+        &self,
+        t: usize,
+        planes: &[TileBuffers],
+        kernel: Kernel,
+        rgb: &mut [u32],
+        cache: &mut PlaneCache,
+    ) -> u64 {
+        let rect = self.tile_rect(t);
+        let resolve = self.multisample_resolve(kernel);
+        cache.clear();
+        let mut queue = RowQueue::default();
+        let mut shaded = 0;
+        for (y, row) in rgb.chunks_exact_mut(TILE_SIZE).enumerate() {
+            let (inside, outside) = row.split_at_mut(if y < rect.h { rect.w } else { 0 });
+            outside.fill(self.background);
+            shaded += resolve.row(&rect, planes, cache, &mut queue, y, inside, |_, _, _, _| {});
+        }
+        shaded
     }
 
     /// [`Prepared::shade_with`], prefetching vertex attributes ahead of the resolve when
@@ -533,6 +652,8 @@ fn prepare_into(
         shade: stage.shade,
         mode: scene.shading,
         background: pack(quantize_rgb(scene.image.background, scene.image.srgb)),
+        background_color: scene.image.background.clamp(Vec3::ZERO, Vec3::ONE),
+        samples: sample_pattern(scene),
         triangle_starts: stage.triangle_starts,
         view_projection: stage.view_projection,
         rays: stage.rays,
@@ -664,12 +785,13 @@ pub fn setup_stage(scene: &Scene, stage: &VertexStage) -> Vec<SetupChunk> {
 
 /// [`setup_stage`] into `chunks`, reusing their buffers (from an earlier frame).
 pub fn setup_stage_into(scene: &Scene, stage: &VertexStage, chunks: &mut Vec<SetupChunk>) {
-    let ctx = SetupContext {
-        viewport: stage.viewport,
-        guard: stage.guard,
-        cull: scene.cull,
-        grid: stage.grid,
-    };
+    let ctx = SetupContext::new(
+        stage.viewport,
+        stage.guard,
+        scene.cull,
+        stage.grid,
+        sample_pattern(scene),
+    );
     let tri_starts = &stage.triangle_starts;
     let vertices = &stage.vertices;
     let total = tri_starts[scene.objects.len()];
@@ -796,7 +918,7 @@ pub enum Isa {
 struct RasterTask<'a> {
     prepared: &'a Prepared,
     t: usize,
-    buffers: &'a mut TileBuffers,
+    buffers: &'a mut TileSamples,
 }
 
 impl Task for RasterTask<'_> {
@@ -813,7 +935,7 @@ struct ShadeTask<'a> {
     prepared: &'a Prepared,
     t: usize,
     kernel: Kernel,
-    buffers: &'a TileBuffers,
+    buffers: &'a TileSamples,
     cache: &'a mut PlaneCache,
     rgb: &'a mut [u32],
 }
@@ -834,6 +956,28 @@ struct TileStats {
     raster: Duration,
     shade: Duration,
     coverage: Option<Vec<u16>>,
+}
+
+/// The sample pattern of `scene`'s frames (`[image] samples`; a count the scene cannot hold
+/// falls back to one sample).
+#[must_use]
+pub fn sample_pattern(scene: &Scene) -> SamplePattern {
+    SamplePattern::new(scene.image.samples).unwrap_or_default()
+}
+
+/// A tile's coverage counts (when counted), each pixel's samples together: sample `s` of
+/// tile pixel `i` at `i * samples + s`.
+fn coverage_of(buffers: &TileSamples) -> Option<Vec<u16>> {
+    let planes: Vec<&[u16]> = buffers
+        .planes
+        .iter()
+        .map(|p| p.coverage.as_deref())
+        .collect::<Option<_>>()?;
+    Some(
+        (0..TILE_PIXELS)
+            .flat_map(|i| planes.iter().map(move |p| p[i]))
+            .collect(),
+    )
 }
 
 /// How many tiles a frame of `scene` renders (what [`RenderOptions::progress`] counts to).
@@ -893,7 +1037,7 @@ impl Renderer {
 thread_local! {
     /// Each thread's tile buffers and plane cache, made on its first tile and kept: a
     /// thread renders many tiles, of this frame and the next.
-    static SCRATCH: RefCell<Option<(TileBuffers, PlaneCache)>> = const { RefCell::new(None) };
+    static SCRATCH: RefCell<Option<(TileSamples, PlaneCache)>> = const { RefCell::new(None) };
 }
 
 /// The per-tile stages and the frame's statistics.
@@ -935,9 +1079,17 @@ fn render_tiles(
         .map(|(t, rgb)| {
             let stats = SCRATCH.with_borrow_mut(|scratch| {
                 let (buffers, cache) = match scratch {
-                    Some((b, c)) if b.coverage.is_some() == options.count_coverage => (b, c),
+                    Some((b, c))
+                        if b.counts_coverage() == options.count_coverage
+                            && b.pattern() == prepared.samples =>
+                    {
+                        (b, c)
+                    }
                     _ => {
-                        let fresh = (TileBuffers::new(options.count_coverage), PlaneCache::new());
+                        let fresh = (
+                            prepared.tile_buffers(options.count_coverage),
+                            PlaneCache::new(),
+                        );
                         let (b, c) = scratch.insert(fresh);
                         (b, c)
                     }
@@ -952,7 +1104,7 @@ fn render_tiles(
                     shaded,
                     raster,
                     shade,
-                    coverage: buffers.coverage.clone(),
+                    coverage: coverage_of(buffers),
                 }
             });
             if let Some(p) = options.progress {
@@ -965,7 +1117,10 @@ fn render_tiles(
 
     let t = Instant::now();
     let w = grid.width;
-    let mut coverage = options.count_coverage.then(|| vec![0u16; w * grid.height]);
+    let n = prepared.samples.count();
+    let mut coverage = options
+        .count_coverage
+        .then(|| vec![0u16; w * grid.height * n]);
     let mut pixels_shaded = 0;
     // In the order the threads finished: sums of integers, and copies into disjoint places.
     for (t, tile) in &tiles {
@@ -975,8 +1130,9 @@ fn render_tiles(
         if let (Some(cov), Some(tc)) = (&mut coverage, &tile.coverage) {
             let (x0, y0, tw, th) = grid.rect(*t);
             for y in 0..th {
-                cov[(y0 + y) * w + x0..(y0 + y) * w + x0 + tw]
-                    .copy_from_slice(&tc[y * TILE_SIZE..y * TILE_SIZE + tw]);
+                let at = ((y0 + y) * w + x0) * n;
+                cov[at..at + tw * n]
+                    .copy_from_slice(&tc[y * TILE_SIZE * n..(y * TILE_SIZE + tw) * n]);
             }
         }
     }
@@ -1031,7 +1187,7 @@ mesh = {{ sphere = {{ radius = 1.0, slices = 400, stacks = 330 }} }}
                 .unwrap_or_else(|e| panic!("{e}"));
             let prepared = prepare(&scene, Kernel::Simd, &mut StageTimes::default());
             assert!(prepared.vertices.screen.len() >= PREFETCH_MIN_VERTICES);
-            let mut buffers = TileBuffers::new(false);
+            let mut buffers = prepared.tile_buffers(false);
             let mut shaded = 0;
             for t in 0..prepared.grid.len() {
                 prepared.raster(t, &mut buffers);
@@ -1039,11 +1195,17 @@ mesh = {{ sphere = {{ radius = 1.0, slices = 400, stacks = 330 }} }}
                     let mut rgb = vec![fill; TILE_PIXELS];
                     let mut cache = PlaneCache::new();
                     let n = if prefetch {
-                        prepared.shade_tile::<true>(t, &buffers, Kernel::Simd, &mut rgb, &mut cache)
+                        prepared.shade_tile::<true>(
+                            t,
+                            &buffers.planes[0],
+                            Kernel::Simd,
+                            &mut rgb,
+                            &mut cache,
+                        )
                     } else {
                         prepared.shade_tile::<false>(
                             t,
-                            &buffers,
+                            &buffers.planes[0],
                             Kernel::Simd,
                             &mut rgb,
                             &mut cache,

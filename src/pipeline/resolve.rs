@@ -225,15 +225,15 @@ impl Segment {
     };
 }
 
-/// One SIMD evaluation of triangle `id` at the segment whose first pixel center is
-/// `(px, py)`: its attributes, `1/w` and side id, for all 8 lanes (a segment holds one, two
-/// or three triangles, usually one).
+/// One SIMD evaluation of triangle `id` at the pixel centers `(px + offsets[i], py)`: its
+/// attributes, `1/w` and side id, for all 8 lanes (a segment holds one, two or three
+/// triangles, usually one).
 #[inline(always)]
 fn resolve_triangle(
     src: &SurfaceSource,
     cache: &mut PlaneCache,
     id: u32,
-    px: f32,
+    (px, offsets): (f32, F32x8),
     py: f32,
 ) -> Option<(Vec3x8, Vec3x8, F32x8, u32)> {
     if src.faces.is_some() {
@@ -246,7 +246,7 @@ fn resolve_triangle(
         ));
     }
     let t = cache.get(src, id)?;
-    let dx = F32x8::splat(px - t.origin.x) + lane_offsets();
+    let dx = F32x8::splat(px - t.origin.x) + offsets;
     let dy = F32x8::splat(py - t.origin.y);
     // Lane `k` of a plane group, at the segment's 8 pixels.
     let plane = |p: &[glam::Vec4; 3], k: usize| {
@@ -288,15 +288,46 @@ pub fn resolve_segment(
 ) -> Option<Segment> {
     let i = y * TILE_SIZE + x;
     let ids: &[u32; LANES] = buf.id.get(i..i + LANES)?.try_into().ok()?;
+    resolve_ids(tile, ids, src, cache, x, y)
+}
+
+/// [`resolve_segment`] of the triangles `ids` (one per lane, [`NO_TRIANGLE`] where none) at
+/// the 8 pixel centers of tile row `y` from tile column `x`: a multisampled pixel's triangles
+/// are resolved at its center, inside them or not, as OpenGL does without sample shading.
+#[inline(always)]
+#[must_use]
+pub fn resolve_ids(
+    tile: &TileRectPx,
+    ids: &[u32; LANES],
+    src: &SurfaceSource,
+    cache: &mut PlaneCache,
+    x: usize,
+    y: usize,
+) -> Option<Segment> {
+    let px = (tile.x0 + x) as f32 + 0.5;
+    let py = (tile.y0 + y) as f32 + 0.5;
+    resolve_at(ids, src, cache, (px, lane_offsets()), py)
+}
+
+/// [`resolve_ids`] at the pixel centers `(px + offsets[i], py)` (absolute pixels): the 8
+/// lanes need not be neighbours.
+#[inline(always)]
+#[must_use]
+pub fn resolve_at(
+    ids: &[u32; LANES],
+    src: &SurfaceSource,
+    cache: &mut PlaneCache,
+    (px, offsets): (f32, F32x8),
+    py: f32,
+) -> Option<Segment> {
     let mask = lanes_not_equal(ids, NO_TRIANGLE);
     if mask == 0 {
         return None;
     }
-    let px = (tile.x0 + x) as f32 + 0.5;
-    let py = (tile.y0 + y) as f32 + 0.5;
+    let at = (px, offsets);
     // The first triangle fills every lane (covered or not), the others only theirs.
     let id = ids[mask.trailing_zeros() as usize];
-    let (a, b, mut inv_w, side) = resolve_triangle(src, cache, id, px, py)?;
+    let (a, b, mut inv_w, side) = resolve_triangle(src, cache, id, at, py)?;
     let mut seg = Segment {
         mask,
         a,
@@ -307,7 +338,7 @@ pub fn resolve_segment(
     while remaining != 0 {
         let id = ids[remaining.trailing_zeros() as usize];
         let m = Mask8::lanes_equal(ids, id);
-        let (a, b, iw, side) = resolve_triangle(src, cache, id, px, py)?;
+        let (a, b, iw, side) = resolve_triangle(src, cache, id, at, py)?;
         if src.position_rays().is_none() {
             // (Per-pixel shading takes the position from the ray below.)
             seg.a = m.select3(a, seg.a);
@@ -318,8 +349,7 @@ pub fn resolve_segment(
         remaining &= !(m.bits() as u8);
     }
     if let Some(rays) = src.position_rays() {
-        let dir =
-            Vec3x8::splat(rays.dx).mul_add(lane_offsets(), Vec3x8::splat(rays.direction(px, py)));
+        let dir = Vec3x8::splat(rays.dx).mul_add(offsets, Vec3x8::splat(rays.direction(px, py)));
         seg.a = dir.mul_add(F32x8::ONE / inv_w, Vec3x8::splat(rays.eye));
     }
     Some(seg)

@@ -24,7 +24,8 @@ use std::ops::Range;
 use glam::{Vec2, Vec3, Vec4};
 
 use crate::pipeline::clip::{ClipVertex, clip_triangle};
-use crate::pipeline::fixed::{FIXED_HALF, FIXED_ONE, Fixed};
+use crate::pipeline::fixed::{FIXED_ONE, Fixed};
+use crate::pipeline::samples::SamplePattern;
 use crate::pipeline::tiles::{Bins, TileGrid, TileRuns};
 use crate::pipeline::vertex::{ScreenVertex, Vertices, project};
 use crate::pipeline::volume::GuardBand;
@@ -120,6 +121,17 @@ impl RasterTri {
             verts: map3(edge_order(front), |i| verts[i]),
             face: tri.face,
             side: tri.object * 2 + u32::from(!front),
+        }
+    }
+
+    /// This triangle moved by `shift` (fixed point): its box stays.
+    #[inline]
+    #[must_use]
+    pub fn shifted(&self, [dx, dy]: [i32; 2]) -> Self {
+        Self {
+            x: self.x.map(|v| v + dx),
+            y: self.y.map(|v| v + dy),
+            ..*self
         }
     }
 
@@ -257,6 +269,29 @@ pub struct SetupContext {
     pub cull: Cull,
     /// The tile grid to bin into.
     pub grid: TileGrid,
+    /// The sample pattern's extent within a pixel ([`SamplePattern::extent`]): a triangle is
+    /// binned for the pixels whose samples its box reaches.
+    pub sample_extent: ([i32; 2], [i32; 2]),
+}
+
+impl SetupContext {
+    /// The setup of a frame of `viewport`, binned into `grid`, sampled with `samples`.
+    #[must_use]
+    pub fn new(
+        viewport: Viewport,
+        guard: GuardBand,
+        cull: Cull,
+        grid: TileGrid,
+        samples: SamplePattern,
+    ) -> Self {
+        Self {
+            viewport,
+            guard,
+            cull,
+            grid,
+            sample_extent: samples.extent(),
+        }
+    }
 }
 
 /// Sets up the triangles `range` (global input indices, mapped to triangles by `fetch`),
@@ -633,22 +668,22 @@ fn setup8_from(ctx: &SetupContext, b: &Batch, f: &Facing8) -> Setup8 {
     let y = [y[0], front.select(y[2], y[1]), front.select(y[1], y[2])];
     let fz = wide::bytemuck::cast::<i32x8, f32x8>(front);
     let z = [z[0], fz.select(z[2], z[1]), fz.select(z[1], z[2])];
-    // Bounding box of pixel centers: `Fixed::first_center_at_or_after` is
-    // `-floor((half - v) / one)`, `last_center_at_or_before` is `floor((v - half) / one)`,
-    // arithmetic shifts here.
-    let half = i32x8::splat(FIXED_HALF);
+    // Bounding box of the pixels with a sample inside the vertices' box (`sample_box`):
+    // `-floor((s_hi - v) / one)` and `floor((v - s_lo) / one)`, arithmetic shifts here.
     let shift = FIXED_ONE.trailing_zeros();
-    let lo = |v: [i32x8; 3]| -((half - v[0].min(v[1]).min(v[2])) >> shift);
-    let hi = |v: [i32x8; 3]| (v[0].max(v[1]).max(v[2]) - half) >> shift;
+    let ([lo_x, lo_y], [hi_x, hi_y]) = ctx.sample_extent;
+    let [lo_x, lo_y, hi_x, hi_y] = [lo_x, lo_y, hi_x, hi_y].map(i32x8::splat);
+    let lo = |v: [i32x8; 3], s: i32x8| -((s - v[0].min(v[1]).min(v[2])) >> shift);
+    let hi = |v: [i32x8; 3], s: i32x8| (v[0].max(v[1]).max(v[2]) - s) >> shift;
     let (w, h) = (
         ctx.viewport.width as i32 - 1,
         ctx.viewport.height as i32 - 1,
     );
     let bbox = [
-        lo(x).max(zero),
-        lo(y).max(zero),
-        hi(x).min(i32x8::splat(w)),
-        hi(y).min(i32x8::splat(h)),
+        lo(x, hi_x).max(zero),
+        lo(y, hi_y).max(zero),
+        hi(x, lo_x).min(i32x8::splat(w)),
+        hi(y, lo_y).min(i32x8::splat(h)),
     ];
     let empty = bbox[0].simd_gt(bbox[2]) | bbox[1].simd_gt(bbox[3]);
     // `barycentric_gradients` and `plane`, lane by lane.
@@ -800,6 +835,24 @@ fn pixels(x: i32, y: i32) -> Vec2 {
     Vec2::new(x as f32, y as f32) * (1.0 / FIXED_ONE as f32)
 }
 
+/// The box of the pixels that have a sample inside the box of the fixed-point vertices
+/// `x`, `y`, clamped to the image, inclusive (with one sample: the box of the covered pixel
+/// centers, `Fixed::first_center_at_or_after` to `Fixed::last_center_at_or_before`). A
+/// pixel `p` has a sample at or after `v` when `p one + s_hi >= v`, and one at or before `v`
+/// when `p one + s_lo <= v`.
+#[inline(always)]
+fn sample_box(ctx: &SetupContext, x: [i32; 3], y: [i32; 3]) -> [i32; 4] {
+    let ([lo_x, lo_y], [hi_x, hi_y]) = ctx.sample_extent;
+    let first = |v: [i32; 3], s: i32| -(s - v[0].min(v[1]).min(v[2])).div_euclid(FIXED_ONE);
+    let last = |v: [i32; 3], s: i32| (v[0].max(v[1]).max(v[2]) - s).div_euclid(FIXED_ONE);
+    [
+        first(x, hi_x).max(0),
+        first(y, hi_y).max(0),
+        last(x, lo_x).min(ctx.viewport.width as i32 - 1),
+        last(y, lo_y).min(ctx.viewport.height as i32 - 1),
+    ]
+}
+
 #[inline(always)]
 fn setup_one(
     ctx: &SetupContext,
@@ -833,17 +886,9 @@ fn setup_one(
     let (fx, fy) = (map3(v, |q| q.x), map3(v, |q| q.y));
     let (xs, ys) = (map3(fx, Fixed::raw), map3(fy, Fixed::raw));
 
-    // Bounding box of covered pixel centers, clamped to the image.
-    let lo = |f: [Fixed; 3]| f[0].min(f[1]).min(f[2]).first_center_at_or_after();
-    let hi = |f: [Fixed; 3]| f[0].max(f[1]).max(f[2]).last_center_at_or_before();
-    let bbox = [
-        lo(fx).max(0),
-        lo(fy).max(0),
-        hi(fx).min(ctx.viewport.width as i32 - 1),
-        hi(fy).min(ctx.viewport.height as i32 - 1),
-    ];
+    let bbox = sample_box(ctx, xs, ys);
     if bbox[0] > bbox[2] || bbox[1] > bbox[3] {
-        return; // covers no pixel center on screen
+        return; // covers no sample on screen
     }
 
     let g = barycentric_gradients([
@@ -1111,13 +1156,20 @@ mod tests {
             object: 1 + k as u32 % 3,
             hidden: [Cull::None, Cull::Back, Cull::Front][k % 3],
         };
-        for cull in [Cull::None, Cull::Back, Cull::Front] {
-            let ctx = SetupContext {
+        // Each cull mode, with one and with sixteen samples per pixel (the widest boxes).
+        for (cull, n) in [
+            (Cull::None, 1),
+            (Cull::Back, 16),
+            (Cull::Front, 1),
+            (Cull::None, 16),
+        ] {
+            let ctx = SetupContext::new(
                 viewport,
-                guard: GuardBand::for_viewport(300, 200, MAX_COORD),
+                GuardBand::for_viewport(300, 200, MAX_COORD),
                 cull,
                 grid,
-            };
+                SamplePattern::new(n).unwrap(),
+            );
             for _ in 0..400 {
                 let mut batch = Batch::default();
                 let mut screens = [[ScreenVertex::default(); 3]; BATCH];
@@ -1220,15 +1272,16 @@ mod tests {
     fn emitting_a_whole_batch_equals_emitting_each_lane() {
         let mut next = xorshift_i32(0x2545_f491_4f6c_dd1d);
         let grid = TileGrid::new(300, 200);
-        let ctx = SetupContext {
-            viewport: Viewport {
+        let ctx = SetupContext::new(
+            Viewport {
                 width: 300,
                 height: 200,
             },
-            guard: GuardBand::for_viewport(300, 200, MAX_COORD),
-            cull: Cull::None,
+            GuardBand::for_viewport(300, 200, MAX_COORD),
+            Cull::None,
             grid,
-        };
+            SamplePattern::SINGLE,
+        );
         let mut whole = 0;
         for round in 0..600 {
             // A cluster of eight triangles a few pixels across: near one point (mostly

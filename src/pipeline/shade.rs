@@ -362,6 +362,37 @@ impl ShadeContext {
         }
     }
 
+    /// The linear colors, clamped to `[0, 1]`, of a resolved segment: lit per pixel
+    /// (`per_pixel`: position in `a`, normal in `b`, as [`ShadeContext::shade_segment`]) or
+    /// the color in `a` (Gouraud, flat). Quantized with [`ShadeContext::quantize_colors`],
+    /// they give the pixels those functions give, for every kernel but the 16-lane one.
+    #[inline(always)]
+    #[must_use]
+    pub fn linear_colors(&self, kernel: Kernel, per_pixel: bool, seg: &Segment) -> Vec3x8 {
+        match (per_pixel, kernel) {
+            (true, Kernel::Scalar) => Vec3x8::from_vecs(std::array::from_fn(|i| {
+                self.color_scalar(seg.a.lane(i), seg.b.lane(i), seg.sides[i])
+            })),
+            (true, Kernel::Simd | Kernel::Simd8) => self.colors8(seg.a, seg.b, &seg.sides),
+            (false, _) => Vec3x8 {
+                x: seg.a.x.saturate(),
+                y: seg.a.y.saturate(),
+                z: seg.a.z.saturate(),
+            },
+        }
+    }
+
+    /// Quantizes 8 linear colors in `[0, 1]` to packed pixels, with the kernel's quantization
+    /// (the scalar kernel's sRGB curve uses `powf`).
+    #[inline(always)]
+    #[must_use]
+    pub fn quantize_colors(&self, kernel: Kernel, c: Vec3x8) -> [u32; LANES] {
+        match kernel {
+            Kernel::Scalar => std::array::from_fn(|i| pack(quantize_rgb(c.lane(i), self.srgb))),
+            Kernel::Simd | Kernel::Simd8 => self.quantize8(c),
+        }
+    }
+
     /// Quantizes a segment's colors (Gouraud, flat: the color in `a`) to RGB bytes, with the
     /// kernel's quantization (the scalar kernel's sRGB curve uses `powf`).
     #[must_use]

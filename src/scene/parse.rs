@@ -26,7 +26,7 @@ use super::mesh::obj::load_obj;
 use super::mesh::{Mesh, NormalsMode};
 use super::types::{
     Cull, DEFAULT_SCENE, ImageSettings, MAX_IMAGE_SIZE, MAX_SCENE_TRIANGLES, Object, Overlay,
-    OverlayAt, Scene, SceneError, ShadingMode, Transform,
+    OverlayAt, SAMPLE_COUNTS, Scene, SceneError, ShadingMode, Transform,
 };
 use crate::model::lighting::{
     Light, LightModel, LightSource, Material, MaterialPair, SpecularModel, Spot,
@@ -260,6 +260,27 @@ impl<'de> Deserialize<'de> for Side {
     }
 }
 
+/// A sample count: one of [`SAMPLE_COUNTS`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Samples(u32);
+
+impl<'de> Deserialize<'de> for Samples {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = d.deserialize_any(IntVisitor(|f| {
+            write!(f, "a sample count per pixel: 1, 4, 8 or 16")
+        }))?;
+        u32::try_from(v)
+            .ok()
+            .filter(|v| SAMPLE_COUNTS.contains(v))
+            .map(Samples)
+            .ok_or_else(|| {
+                de::Error::custom(format!(
+                    "{v} samples per pixel: expected 1, 4, 8 or 16 (the standard patterns)"
+                ))
+            })
+    }
+}
+
 /// `scale = 2.0` or `scale = [sx, sy, sz]`, every component non-zero.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Scale(Vec3);
@@ -374,6 +395,7 @@ struct RawImage {
     height: Option<Side>,
     background: Option<Color>,
     srgb: Option<bool>,
+    samples: Option<Samples>,
 }
 
 #[derive(Deserialize, Default)]
@@ -447,6 +469,7 @@ impl RawScene {
             height: self.image.height.map_or(600, |s| s.0),
             background: self.image.background.map_or(Vec3::ZERO, |c| c.0),
             srgb: self.image.srgb.unwrap_or(false),
+            samples: self.image.samples.map_or(1, |s| s.0),
         };
         let camera = self.camera.build(src)?;
         let l = &self.lighting;

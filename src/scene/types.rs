@@ -59,7 +59,13 @@ pub struct ImageSettings {
     pub background: Vec3,
     /// Apply the sRGB transfer function before quantizing.
     pub srgb: bool,
+    /// Samples per pixel (multisample anti-aliasing): one of [`SAMPLE_COUNTS`].
+    pub samples: u32,
 }
+
+/// The sample counts per pixel a frame may use: the standard patterns of Direct3D 11 and
+/// Vulkan (1 is the pixel center: no multisampling).
+pub const SAMPLE_COUNTS: [u32; 4] = [1, 4, 8, 16];
 
 /// An object's placement: `model = T * Rz * Ry * Rx * S`.
 #[derive(Clone, Copy, Debug, PartialEq)]

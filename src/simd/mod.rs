@@ -609,6 +609,14 @@ impl Mask8 {
         Self(wide::bytemuck::cast(eq))
     }
 
+    /// The lanes where `a[i] == b[i]`.
+    #[inline(always)]
+    #[must_use]
+    pub fn lanes_match(a: &[u32; LANES], b: &[u32; LANES]) -> Self {
+        let eq = wide::u32x8::new(*a).simd_eq(wide::u32x8::new(*b));
+        Self(wide::bytemuck::cast(eq))
+    }
+
     /// `if self { a } else { b }` per lane, for a u32 value `a` and u32 lanes `b`.
     #[inline(always)]
     #[must_use]

@@ -14,6 +14,11 @@
 //!   (of the side seen) with its perspective-correct weights, `quantize(sum w_i c_i) ==
 //!   rgb8` within 1/255; the equation at the pixel's point follows for comparison, as
 //!   per-pixel shading would compute it.
+//!
+//! Multisampled (`samples` > 1), the pixel is the mean of its samples' colors: the
+//! explanation lists each triangle (or the background) that covers samples there, with its
+//! sample count and its color at the pixel center, and explains the surface of the share of
+//! the most samples.
 
 use std::fmt::Write as _;
 
@@ -54,8 +59,37 @@ pub struct Explanation {
     pub rgb8: [u8; 3],
     /// The 8-bit background color (for background pixels).
     pub background: Option<[u8; 3]>,
-    /// The surface, for a non-background pixel.
+    /// The surface, for a non-background pixel (multisampled: of the share of the most
+    /// samples).
     pub surface: Option<SurfaceTerms>,
+    /// Samples per pixel.
+    pub samples: u32,
+    /// Multisampled: what covers the pixel's samples (empty with one sample).
+    pub shares: Vec<ShareTerms>,
+}
+
+/// A triangle's (or the background's) part of a multisampled pixel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShareTerms {
+    /// The object (index and mesh description) and triangle; `None` for the background.
+    pub surface: Option<(usize, String, usize, Facing)>,
+    /// Samples of the pixel it covers.
+    pub samples: u32,
+    /// Its linear color at the pixel center, clamped to `[0, 1]`.
+    pub color: Vec3,
+}
+
+impl Explanation {
+    /// Multisampled: the mean of the shares' colors weighted by their samples (the pixel
+    /// before quantization); `None` with one sample.
+    #[must_use]
+    pub fn mean_color(&self) -> Option<Vec3> {
+        if self.shares.is_empty() {
+            return None;
+        }
+        let sum: Vec3 = self.shares.iter().map(|s| s.color * s.samples as f32).sum();
+        Some(sum / self.samples as f32)
+    }
 }
 
 /// The terms at a surface point.
@@ -133,12 +167,27 @@ pub fn explain_prepared(
         height: prepared.grid.height,
     };
     let probe = prepared.probe(x, y, kernel).ok_or_else(outside)?;
+    let samples = prepared.samples.count() as u32;
+    let shares: Vec<ShareTerms> = probe
+        .shares
+        .iter()
+        .map(|share| ShareTerms {
+            surface: share.surface.map(|h| {
+                let name = scene.objects[h.object].mesh_name.clone();
+                (h.object, name, h.triangle, h.facing)
+            }),
+            samples: share.samples,
+            color: share.color,
+        })
+        .collect();
     let Some(hit) = probe.surface else {
         return Ok(Explanation {
             pixel: (x, y),
             rgb8: probe.rgb8,
             background: Some(crate::model::color::unpack(prepared.background)),
             surface: None,
+            samples,
+            shares,
         });
     };
     let object = &scene.objects[hit.object];
@@ -174,6 +223,8 @@ pub fn explain_prepared(
         pixel: (x, y),
         rgb8: probe.rgb8,
         background: None,
+        samples,
+        shares,
         surface: Some(SurfaceTerms {
             object: (hit.object, object.mesh_name.clone()),
             triangle: hit.triangle,
@@ -210,9 +261,15 @@ impl Explanation {
     pub fn to_text(&self, scene: &Scene) -> String {
         let mut o = String::new();
         let (x, y) = self.pixel;
+        self.shares_text(&mut o);
         let Some(s) = &self.surface else {
             let _ = writeln!(o, "pixel ({x}, {y}): background, no surface");
-            let _ = writeln!(o, "rgb8 = {:?} (the background color)", self.rgb8);
+            let what = if self.shares.is_empty() {
+                "the background color"
+            } else {
+                "the pixel `specula render` writes"
+            };
+            let _ = writeln!(o, "rgb8 = {:?} ({what})", self.rgb8);
             return o;
         };
         let sh = &s.shading;
@@ -370,6 +427,64 @@ impl Explanation {
         o
     }
 
+    /// Multisampled: the shares of the pixel, one line each, and their mean.
+    fn shares_text(&self, o: &mut String) {
+        let Some(mean) = self.mean_color() else {
+            return;
+        };
+        let (x, y) = self.pixel;
+        let _ = writeln!(
+            o,
+            "pixel ({x}, {y}): {} samples; each triangle is shaded once, at the pixel center, and the pixel is the mean of its samples' colors:",
+            self.samples
+        );
+        for share in &self.shares {
+            let what = match &share.surface {
+                Some((object, mesh, triangle, facing)) => format!(
+                    "object {object} ({mesh}), triangle {triangle}, {} face",
+                    facing_name(*facing)
+                ),
+                None => "background".to_string(),
+            };
+            let _ = writeln!(
+                o,
+                "  {}/{} samples  {what}: color {}",
+                share.samples,
+                self.samples,
+                v3(share.color)
+            );
+        }
+        let _ = writeln!(o, "  mean = {}", v3(mean));
+        if self.surface.is_some() && self.shares.len() > 1 {
+            let _ = writeln!(o, "the share of the most samples, explained:");
+        }
+    }
+
+    /// The shares as JSON (`[]` with one sample).
+    fn shares_json(&self) -> Value {
+        let shares: Vec<Value> = self
+            .shares
+            .iter()
+            .map(|share| match &share.surface {
+                Some((object, mesh, triangle, facing)) => json!({
+                    "samples": share.samples,
+                    "background": false,
+                    "object": object,
+                    "mesh": mesh,
+                    "triangle": triangle,
+                    "facing": facing_name(*facing),
+                    "color": j3(share.color),
+                }),
+                None => json!({
+                    "samples": share.samples,
+                    "background": true,
+                    "color": j3(share.color),
+                }),
+            })
+            .collect();
+        Value::Array(shares)
+    }
+
     /// The explanation as one JSON object (keys documented in `docs/explain.md`).
     #[must_use]
     pub fn to_json(&self, scene: &Scene) -> Value {
@@ -380,6 +495,8 @@ impl Explanation {
                 "background": true,
                 "rgb8": self.rgb8,
                 "background_rgb8": self.background,
+                "samples": self.samples,
+                "shares": self.shares_json(),
             });
         };
         let sh = &s.shading;
@@ -427,6 +544,8 @@ impl Explanation {
             "sum": j3(sh.sum),
             "color": j3(sh.color),
             "rgb8": self.rgb8,
+            "samples": self.samples,
+            "shares": self.shares_json(),
         });
         if let Some(g) = &s.gouraud {
             value["gouraud"] = json!({

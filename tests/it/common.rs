@@ -56,11 +56,17 @@ pub fn render_default(scene: &Scene) -> Frame {
 /// direction, from the inverse of the projection * view matrix (independent of the
 /// rasterizer).
 pub fn pixel_ray(scene: &Scene, x: usize, y: usize) -> (Vec3, Vec3) {
+    point_ray(scene, x as f32 + 0.5, y as f32 + 0.5)
+}
+
+/// The world-space ray through the image point `(px, py)` (pixels, y down; a pixel's center
+/// is at `+0.5`), as [`pixel_ray`].
+pub fn point_ray(scene: &Scene, px: f32, py: f32) -> (Vec3, Vec3) {
     let (w, h) = (scene.image.width as f32, scene.image.height as f32);
     let aspect = w / h;
     let inv = (scene.camera.projection(aspect) * scene.camera.view()).inverse();
-    let ndc_x = (x as f32 + 0.5) / w * 2.0 - 1.0;
-    let ndc_y = 1.0 - (y as f32 + 0.5) / h * 2.0;
+    let ndc_x = px / w * 2.0 - 1.0;
+    let ndc_y = 1.0 - py / h * 2.0;
     let far = inv * Vec4::new(ndc_x, ndc_y, 1.0, 1.0);
     let far = far.truncate() / far.w;
     let eye = scene.camera.eye();

@@ -12,10 +12,11 @@
 //! within a small margin of an edge, or of the near plane's cut, are left out: which
 //! triangle owns them is the fill rule's business, tested elsewhere.
 
-use crate::common::{channel_diff, pixel_ray, ray_plane_hit, render_default, scene};
+use crate::common::{channel_diff, point_ray, ray_plane_hit, render_default, scene};
 use glam::Vec3;
 use specula::color::quantize_rgb;
 use specula::lighting::Facing;
+use specula::pipeline::samples::SamplePattern;
 use specula::scene::Scene;
 
 /// An open tube tilted toward the camera (its inside, back faces, shows) and a sheet turned
@@ -127,10 +128,9 @@ fn world_triangles(scene: &Scene) -> Vec<WorldTri> {
 fn trace(
     scene: &Scene,
     tris: &[WorldTri],
-    x: usize,
-    y: usize,
+    (px, py): (f32, f32),
 ) -> Result<Option<(usize, Facing, [f32; 3])>, ()> {
-    let (eye, dir) = pixel_ray(scene, x, y);
+    let (eye, dir) = point_ray(scene, px, py);
     let forward = -scene.camera.backward();
     let near = scene.camera.near();
     let mut best: Option<(f32, usize, Facing, [f32; 3])> = None;
@@ -195,8 +195,45 @@ fn expected(scene: &Scene, t: &WorldTri, facing: Facing, w: [f32; 3]) -> [u8; 3]
     quantize_rgb(c, scene.image.srgb)
 }
 
+/// What the pixel `(x, y)` shows for the reference: its center's hit, when every sample of
+/// `pattern` sees the same triangle (or the background) with the same facing, none of them
+/// near an edge; `Err(())` to leave the pixel out. A multisampled pixel of one triangle is
+/// shaded at its center, as without multisampling.
+#[allow(
+    clippy::result_unit_err,
+    reason = "a test helper: Err is 'leave this pixel out'"
+)]
+fn trace_pixel(
+    scene: &Scene,
+    tris: &[WorldTri],
+    pattern: SamplePattern,
+    (x, y): (usize, usize),
+) -> Result<Option<(usize, Facing, [f32; 3])>, ()> {
+    let at = |[sx, sy]: [f32; 2]| trace(scene, tris, (x as f32 + sx, y as f32 + sy));
+    let center = at([0.5, 0.5])?;
+    let key = |h: &Option<(usize, Facing, [f32; 3])>| h.map(|(i, f, _)| (i, f));
+    for s in 0..pattern.count() {
+        if key(&at(pattern.position(s))?) != key(&center) {
+            return Err(());
+        }
+    }
+    Ok(center)
+}
+
 #[test]
 fn every_mode_lights_both_faces_like_the_reference() {
+    every_mode_like_the_reference(1);
+}
+
+/// The same with 4 samples per pixel: a pixel whose samples all see one triangle is that
+/// triangle shaded at the pixel center.
+#[test]
+fn every_mode_lights_both_faces_like_the_reference_multisampled() {
+    every_mode_like_the_reference(4);
+}
+
+fn every_mode_like_the_reference(samples: u32) {
+    let pattern = SamplePattern::new(samples).unwrap();
     let mut report = Vec::new();
     for (name, base) in [("tube", TUBE), ("cut sphere", CUT_SPHERE)] {
         for shading in ["phong", "gouraud", "flat"] {
@@ -208,7 +245,7 @@ fn every_mode_lights_both_faces_like_the_reference() {
                             &format!(
                                 "[lighting]\nshading = \"{shading}\"\ntwo_sided = {two_sided}\ncull = \"{cull}\"\nspecular = \"{specular}\"\n"
                             ),
-                        );
+                        ).replace("[image]\n", &format!("[image]\nsamples = {samples}\n"));
                         let s = scene(&text);
                         let tris = world_triangles(&s);
                         let image = render_default(&s).image.to_framebuffer();
@@ -216,7 +253,7 @@ fn every_mode_lights_both_faces_like_the_reference() {
                         let (mut checked, mut back, mut worst) = (0, 0, 0);
                         for y in 0..s.image.height as usize {
                             for x in 0..s.image.width as usize {
-                                let Ok(hit) = trace(&s, &tris, x, y) else {
+                                let Ok(hit) = trace_pixel(&s, &tris, pattern, (x, y)) else {
                                     continue;
                                 };
                                 let want = match hit {
@@ -231,15 +268,18 @@ fn every_mode_lights_both_faces_like_the_reference() {
                                 worst = worst.max(d);
                                 assert!(
                                     d <= 2,
-                                    "{name}, {shading}, two_sided {two_sided}, cull {cull}, {specular}: pixel ({x}, {y}) is {got:?}, expected {want:?} ({hit:?})"
+                                    "{name}, {samples}x, {shading}, two_sided {two_sided}, cull {cull}, {specular}: pixel ({x}, {y}) is {got:?}, expected {want:?} ({hit:?})"
                                 );
                                 checked += 1;
                             }
                         }
                         let pixels = (s.image.width * s.image.height) as usize;
+                        // Multisampled, a pixel is left out when any sample is near an
+                        // edge: those within half a pixel of one.
+                        let share = if samples == 1 { 7 } else { 5 };
                         assert!(
-                            checked * 10 > pixels * 7,
-                            "{name}: {checked} of {pixels} checked"
+                            checked * 10 > pixels * share,
+                            "{name}, {samples}x: {checked} of {pixels} checked"
                         );
                         // Back faces show wherever they are not culled.
                         assert_eq!(
@@ -270,7 +310,9 @@ fn gouraud_back_faces_show_their_back_colors() {
     let mut yellow = 0;
     for y in 0..s.image.height as usize {
         for x in 0..s.image.width as usize {
-            if let Ok(Some((_, Facing::Back, _))) = trace(&s, &tris, x, y) {
+            if let Ok(Some((_, Facing::Back, _))) =
+                trace(&s, &tris, (x as f32 + 0.5, y as f32 + 0.5))
+            {
                 let [r, g, b] = image.pixel(x, y).unwrap();
                 // The back material is yellow: red and green well above blue.
                 assert!(r > b + 30 && g > b + 20, "({x}, {y}): {:?}", [r, g, b]);

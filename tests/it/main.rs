@@ -12,6 +12,7 @@ mod hardening;
 mod hidden_faces;
 mod kernel;
 mod mesh;
+mod multisample;
 mod overlay;
 mod render;
 mod scene_props;

@@ -549,7 +549,7 @@ fn check_watertight(
     grid: (usize, f32, u64),
     camera: &str,
     rotate: [f32; 3],
-    (width, height): (u32, u32),
+    (width, height, samples): (u32, u32, usize),
 ) -> Result<u64, proptest::test_runner::TestCaseError> {
     let (n, jitter, seed) = grid;
     let dir = temp_dir(&format!("grid-{tag}-{seed:x}"));
@@ -558,7 +558,7 @@ fn check_watertight(
     let [rx, ry, rz] = rotate;
     let text = |mesh: &str| {
         format!(
-            "[image]\nwidth = {width}\nheight = {height}\n[camera]\n{camera}\n\
+            "[image]\nwidth = {width}\nheight = {height}\nsamples = {samples}\n[camera]\n{camera}\n\
              [lighting]\ncull = \"none\"\n\
              [[objects]]\nmesh = \"{}\"\nrotate = [{rx}, {ry}, {rz}]\n",
             dir.join(mesh).display()
@@ -569,9 +569,18 @@ fn check_watertight(
     let frame = render_with(&fine_scene, Kernel::Simd, true);
     let fine = frame.coverage.unwrap();
     std::fs::remove_dir_all(&dir).unwrap();
-    proptest::prop_assert!(fine.iter().all(|&c| c <= 1), "a pixel drawn twice");
+    proptest::prop_assert_eq!(fine.len(), w * h * samples);
+    proptest::prop_assert!(fine.iter().all(|&c| c <= 1), "a sample drawn twice");
+    // Inside: pixels all of whose samples the square covers, with such neighbours; there,
+    // every sample of the fine grid is drawn exactly once.
+    let coarse: Vec<u16> = coarse
+        .chunks(samples)
+        .map(|c| *c.iter().min().unwrap())
+        .collect();
     let inside = interior(&coarse, w, h);
-    let cracks: Vec<usize> = (0..w * h).filter(|&i| inside[i] && fine[i] != 1).collect();
+    let cracks: Vec<usize> = (0..w * h)
+        .filter(|&i| inside[i] && fine[i * samples..(i + 1) * samples].iter().any(|&c| c != 1))
+        .collect();
     proptest::prop_assert!(
         cracks.is_empty(),
         "{} cracks inside the outline, first at ({}, {})",
@@ -589,7 +598,8 @@ proptest::proptest! {
 
     /// Watertightness for meshes of every triangle size and shape: a jittered grid (cells
     /// from about 8 pixels down to a fraction of one, slivers included), turned to any angle
-    /// and spanning tile boundaries, covers every pixel inside its outline exactly once.
+    /// and spanning tile boundaries, covers every pixel inside its outline exactly once, and
+    /// with 4, 8 or 16 samples per pixel every sample exactly once.
     #[test]
     fn jittered_grids_cover_every_pixel_exactly_once(
         n in 2usize..160,
@@ -601,13 +611,14 @@ proptest::proptest! {
         width in 130u32..300,
         height in 130u32..260,
         distance in 2.6f32..4.0,
+        samples in proptest::sample::select(vec![1usize, 1, 4, 8, 16]),
     ) {
         check_watertight(
             "open",
             (n, jitter, seed),
             &format!("eye = [0.0, 0.0, {distance}]"),
             [rx, ry, rz],
-            (width, height),
+            (width, height, samples),
         )?;
     }
 
@@ -621,13 +632,14 @@ proptest::proptest! {
         rx in 45.0f32..75.0,
         rz in -30.0f32..30.0,
         distance in 1.1f32..1.6,
+        samples in proptest::sample::select(vec![1usize, 1, 4, 8, 16]),
     ) {
         let clipped = check_watertight(
             "near",
             (n, jitter, seed),
             &format!("eye = [0.0, 0.0, {distance}]\nnear = 1.0"),
             [rx, 0.0, rz],
-            (200, 150),
+            (200, 150, samples),
         )?;
         proptest::prop_assert!(clipped > 0, "the near plane cuts the grid");
     }
@@ -640,7 +652,7 @@ proptest::proptest! {
 /// edges and in partial tiles; the plane cache is kept across tiles as a frame keeps it.
 #[test]
 fn resolved_segments_hold_each_pixels_own_triangle() {
-    use specula::pipeline::raster::{TileBuffers, triangle};
+    use specula::pipeline::raster::triangle;
     use specula::pipeline::resolve::{PlaneCache, resolve_segment};
     use specula::pipeline::setup::NO_TRIANGLE;
     use specula::pipeline::tiles::TILE_SIZE;
@@ -675,7 +687,7 @@ translate = [0.5, -1.2, -1.0]
     let prepared = prepare(&s, Kernel::Simd, &mut StageTimes::default());
     let src = prepared.source();
     let mut cache = PlaneCache::new();
-    let mut buffers = TileBuffers::new(false);
+    let mut buffers = prepared.tile_buffers(false);
     let (mut pixels, mut mixed, mut partial) = (0u32, 0u32, 0u32);
     let mut sides = std::collections::BTreeSet::new();
     for t in 0..prepared.grid.len() {
@@ -683,11 +695,12 @@ translate = [0.5, -1.2, -1.0]
         prepared.raster(t, &mut buffers);
         for y in 0..rect.h {
             for x in (0..rect.w).step_by(LANES) {
-                let ids = &buffers.id[y * TILE_SIZE + x..][..LANES];
+                let ids = &buffers.planes[0].id[y * TILE_SIZE + x..][..LANES];
                 let covered = (0..LANES)
                     .filter(|&i| ids[i] != NO_TRIANGLE)
                     .fold(0u8, |m, i| m | 1 << i);
-                let Some(seg) = resolve_segment(&rect, &buffers, &src, &mut cache, x, y) else {
+                let Some(seg) = resolve_segment(&rect, &buffers.planes[0], &src, &mut cache, x, y)
+                else {
                     assert_eq!(covered, 0, "tile {t} ({x}, {y}): covered pixels unresolved");
                     continue;
                 };
