@@ -23,72 +23,124 @@ use crate::pipeline::shade::{Kernel, ShadeContext};
 use crate::pipeline::tiles::TILE_SIZE;
 use crate::simd::{F32x8, LANES, Mask8, Vec3x8};
 
+use wide::i32x8;
+
 /// The most samples per pixel.
 pub const MAX_SAMPLES: usize = 16;
 
 /// Segments of a tile row.
 const SEGMENTS: usize = TILE_SIZE / LANES;
 
-/// The (pixel, triangle) pairs of a tile row past each pixel's sample 0: shaded in
-/// batches of 8 after the row's segments. Kept by the caller, so that a tile allocates it once.
-#[derive(Clone, Debug, Default)]
-pub struct RowQueue {
-    /// Tile column of the pixel.
-    x: Vec<u16>,
-    /// The triangle.
-    id: Vec<u32>,
-    /// Samples of the pixel it holds.
-    count: Vec<u8>,
+/// Most (pixel, triangle) pairs a tile row queues: every sample of every pixel but the first.
+const QUEUE: usize = TILE_SIZE * (MAX_SAMPLES - 1);
+
+/// The scratch of a tile row's resolve, kept by the caller so that a tile allocates (and
+/// clears) it once: the (pixel, triangle) pairs past each pixel's sample 0, queued for
+/// shading in batches of 8, and per segment what the second pass needs.
+#[derive(Clone, Debug)]
+pub struct RowScratch {
+    /// Queued pairs: tile column of the pixel, triangle, samples of the pixel it holds.
+    x: [u16; QUEUE],
+    id: [u32; QUEUE],
+    count: [u8; QUEUE],
+    queued: usize,
+    /// Per segment: sample 0's colors; per lane the samples of sample 0's triangle and of
+    /// the background, and the lanes whose samples are all background.
+    colors: [Vec3x8; SEGMENTS],
+    first: [F32x8; SEGMENTS],
+    background: [F32x8; SEGMENTS],
+    empty: [u8; SEGMENTS],
+    /// Per pixel: the sums of the queued pairs' colors times their samples, per channel.
+    sums: [[f32; TILE_SIZE]; 3],
 }
 
-impl RowQueue {
-    fn clear(&mut self) {
-        self.x.clear();
-        self.id.clear();
-        self.count.clear();
+impl Default for RowScratch {
+    fn default() -> Self {
+        Self {
+            x: [0; QUEUE],
+            id: [NO_TRIANGLE; QUEUE],
+            count: [0; QUEUE],
+            queued: 0,
+            colors: [Vec3x8::ZERO; SEGMENTS],
+            first: [F32x8::ZERO; SEGMENTS],
+            background: [F32x8::ZERO; SEGMENTS],
+            empty: [0; SEGMENTS],
+            sums: [[0.0; TILE_SIZE]; 3],
+        }
     }
+}
 
+impl RowScratch {
+    #[inline(always)]
     fn push(&mut self, x: usize, id: u32, count: u8) {
-        self.x.push(x as u16);
-        self.id.push(id);
-        self.count.push(count);
+        let q = self.queued;
+        // At most one entry per sample past the first of each pixel of the row.
+        if q < QUEUE {
+            (self.x[q], self.id[q], self.count[q]) = (x as u16, id, count);
+            self.queued = q + 1;
+        }
     }
+}
+
+/// A segment's ids in plane `p` at tile index `i0`, as a vector.
+#[inline(always)]
+fn ids_at(p: &TileBuffers, i0: usize) -> i32x8 {
+    let ids: [u32; LANES] = p.id[i0..i0 + LANES].try_into().expect("8 pixels");
+    wide::bytemuck::cast(ids)
+}
+
+/// The first two groups of the samples of a segment's 8 pixels, lane by lane: how many
+/// samples hold sample 0's id, the id of the first sample that differs (sample 0's id where
+/// none does) and how many samples hold that one.
+#[inline(always)]
+fn two_groups(planes: &[TileBuffers], i0: usize) -> (i32x8, i32x8, i32x8) {
+    let first_id = ids_at(&planes[0], i0);
+    let (mut first, mut second) = (i32x8::splat(1), first_id);
+    for p in &planes[1..] {
+        let v = ids_at(p, i0);
+        let same = v.simd_eq(first_id);
+        // Masks are -1 where true.
+        first -= same;
+        second = (second.simd_eq(first_id) & !same).select(v, second);
+    }
+    let mut seconds = i32x8::ZERO;
+    let has_second = !second.simd_eq(first_id);
+    for p in &planes[1..] {
+        seconds -= ids_at(p, i0).simd_eq(second) & has_second;
+    }
+    (first, second, seconds)
 }
 
 /// What a pixel's samples hold besides sample 0's triangle: how many samples that triangle
-/// holds, how many the background, and the other triangles (queued).
-fn group_pixel(
-    planes: &[TileBuffers],
-    i: usize,
-    x: usize,
-    queue: &mut RowQueue,
-) -> (u8 /* first */, u8 /* background */) {
+/// holds, how many the background, and the other triangles (queued, in the order of their
+/// first samples). The general case of [`two_groups`], for pixels of three groups or more.
+fn group_pixel(planes: &[TileBuffers], i: usize, x: usize, queue: &mut RowScratch) -> (u8, u8) {
+    let id0 = planes[0].id[i];
+    let (mut first, mut background) = (1u8, 0u8);
     let mut ids = [NO_TRIANGLE; MAX_SAMPLES];
     let mut counts = [0u8; MAX_SAMPLES];
     let mut n = 0;
-    for plane in planes.iter().take(MAX_SAMPLES) {
+    for plane in planes.iter().take(MAX_SAMPLES).skip(1) {
         let id = plane.id[i];
-        match ids[..n].iter().position(|&g| g == id) {
-            Some(j) => counts[j] += 1,
-            None => {
-                ids[n] = id;
-                counts[n] = 1;
-                n += 1;
-            }
-        }
-    }
-    let mut background = 0;
-    for j in 1..n {
-        if ids[j] == NO_TRIANGLE {
-            background = counts[j];
+        if id == id0 {
+            first += 1;
+        } else if id == NO_TRIANGLE {
+            background += 1;
+        } else if let Some(j) = ids[..n].iter().position(|&g| g == id) {
+            counts[j] += 1;
         } else {
-            queue.push(x, ids[j], counts[j]);
+            ids[n] = id;
+            counts[n] = 1;
+            n += 1;
         }
     }
-    if ids[0] == NO_TRIANGLE {
-        (0, counts[0])
+    for j in 0..n {
+        queue.push(x, ids[j], counts[j]);
+    }
+    if id0 == NO_TRIANGLE {
+        (0, first)
     } else {
-        (counts[0], background)
+        (first, background)
     }
 }
 
@@ -123,7 +175,7 @@ impl Resolve<'_> {
         rect: &TileRectPx,
         planes: &[TileBuffers],
         cache: &mut PlaneCache,
-        queue: &mut RowQueue,
+        scratch: &mut RowScratch,
         y: usize,
         out: &mut [u32],
         mut share: impl FnMut(usize, u32, u32, Vec3),
@@ -131,13 +183,9 @@ impl Resolve<'_> {
         let n = planes.len() as u8;
         let bg = self.background_pixel;
         let mut shaded = 0;
-        queue.clear();
-        // Per segment not done in the first pass: sample 0's colors and triangles, and per
-        // lane the samples of sample 0's triangle and of the background.
-        let mut colors = [Vec3x8::ZERO; SEGMENTS];
-        let mut first = [[0u8; LANES]; SEGMENTS];
-        let mut background = [[0u8; LANES]; SEGMENTS];
+        scratch.queued = 0;
         let mut mixed = 0u32;
+        let none = i32x8::splat(NO_TRIANGLE as i32);
         for (k, out) in out.chunks_mut(LANES).enumerate() {
             let x = k * LANES;
             let i0 = y * TILE_SIZE + x;
@@ -173,50 +221,82 @@ impl Resolve<'_> {
                 continue;
             }
             mixed |= 1 << k;
-            colors[k] = c;
+            scratch.colors[k] = c;
+            for sums in &mut scratch.sums {
+                sums[x..x + LANES].fill(0.0);
+            }
+            // Two groups per pixel, lane by lane: sample 0's id and the first other one.
+            let (first, second, seconds) = two_groups(planes, i0);
+            let first_id = ids_at(&planes[0], i0);
+            let first_bg = first_id.simd_eq(none);
+            let has_second = !second.simd_eq(first_id);
+            let second_bg = second.simd_eq(none) & has_second;
+            let more = (first + seconds).simd_lt(i32x8::splat(i32::from(n)));
+            let f = first_bg.select(i32x8::ZERO, first);
+            let b = first_bg.select(first, i32x8::ZERO) + second_bg.select(seconds, i32x8::ZERO);
+            let (mut f, mut b) = (f.to_array(), b.to_array());
+            let lanes = (1u32 << out.len()) - 1;
+            let bits = |m: i32x8| m.to_bitmask() & lanes;
+            // Pixels of three groups or more: counted one by one.
+            let mut three = bits(more);
+            while three != 0 {
+                let lane = three.trailing_zeros() as usize;
+                three &= three - 1;
+                let (fl, bl) = group_pixel(planes, i0 + lane, x + lane, scratch);
+                (f[lane], b[lane]) = (i32::from(fl), i32::from(bl));
+            }
+            // Pixels of two groups whose second is a triangle: queued.
+            let mut queue = bits(has_second & !second_bg & !more);
+            let (second, seconds) = (second.to_array(), seconds.to_array());
+            while queue != 0 {
+                let lane = queue.trailing_zeros() as usize;
+                queue &= queue - 1;
+                scratch.push(x + lane, second[lane] as u32, seconds[lane] as u8);
+            }
+            let to_f32 = |v: [i32; LANES]| F32x8::new(v.map(|c| c as f32));
+            scratch.first[k] = to_f32(f);
+            scratch.background[k] = to_f32(b);
+            scratch.empty[k] = (0..LANES).fold(0, |m, l| m | (u8::from(b[l] == i32::from(n)) << l));
             for lane in 0..out.len() {
-                let (f, b) = if agree & (1 << lane) != 0 {
-                    if mask & (1 << lane) != 0 {
-                        (n, 0)
-                    } else {
-                        (0, n)
-                    }
-                } else {
-                    group_pixel(planes, i0 + lane, x + lane, queue)
-                };
-                (first[k][lane], background[k][lane]) = (f, b);
-                if f > 0 {
-                    share(x + lane, ids[lane], u32::from(f), c.lane(lane));
+                if f[lane] > 0 {
+                    share(x + lane, ids[lane], f[lane] as u32, c.lane(lane));
                 }
-                if b > 0 {
-                    share(x + lane, NO_TRIANGLE, u32::from(b), self.background);
+                if b[lane] > 0 {
+                    share(x + lane, NO_TRIANGLE, b[lane] as u32, self.background);
                 }
             }
         }
         if mixed == 0 {
             return shaded;
         }
-        // The queued pairs, 8 at a time: each lane's sum of color times samples.
-        let mut sums = [Vec3::ZERO; TILE_SIZE];
+        // The queued pairs, 8 at a time: each pixel's sum of color times samples.
         let py = (rect.y0 + y) as f32 + 0.5;
-        for start in (0..queue.id.len()).step_by(LANES) {
-            let end = (start + LANES).min(queue.id.len());
+        let queued = scratch.queued;
+        for start in (0..queued).step_by(LANES) {
+            let end = (start + LANES).min(queued);
             let mut ids = [NO_TRIANGLE; LANES];
-            ids[..end - start].copy_from_slice(&queue.id[start..end]);
-            let x0 = queue.x[start];
+            ids[..end - start].copy_from_slice(&scratch.id[start..end]);
+            let x0 = scratch.x[start];
             let offsets = F32x8::new(std::array::from_fn(|l| {
-                queue.x.get(start + l).map_or(0.0, |&x| f32::from(x - x0))
+                if start + l < end {
+                    f32::from(scratch.x[start + l] - x0)
+                } else {
+                    0.0
+                }
             }));
             let px = (rect.x0 + usize::from(x0)) as f32 + 0.5;
             let Some(seg) = resolve_at(&ids, &self.src, cache, (px, offsets), py) else {
                 continue;
             };
             let c = self.shade.linear_colors(self.kernel, self.per_pixel, &seg);
+            let (cx, cy, cz) = (c.x.to_array(), c.y.to_array(), c.z.to_array());
             for (lane, q) in (start..end).enumerate() {
-                let (x, count) = (usize::from(queue.x[q]), queue.count[q]);
-                let color = c.lane(lane);
-                sums[x] += color * f32::from(count);
-                share(x, queue.id[q], u32::from(count), color);
+                let (x, count) = (usize::from(scratch.x[q]), f32::from(scratch.count[q]));
+                scratch.sums[0][x] += cx[lane] * count;
+                scratch.sums[1][x] += cy[lane] * count;
+                scratch.sums[2][x] += cz[lane] * count;
+                let color = Vec3::new(cx[lane], cy[lane], cz[lane]);
+                share(x, scratch.id[q], u32::from(scratch.count[q]), color);
             }
             shaded += (end - start) as u64;
         }
@@ -227,18 +307,22 @@ impl Resolve<'_> {
                 continue;
             }
             let x = k * LANES;
-            let counts = |c: &[u8; LANES]| F32x8::new(c.map(f32::from));
-            let (f, b) = (counts(&first[k]), counts(&background[k]));
+            let load = |c: usize| F32x8::load(&scratch.sums[c], x).unwrap_or(F32x8::ZERO);
+            let sum = Vec3x8 {
+                x: load(0),
+                y: load(1),
+                z: load(2),
+            };
             // Lanes without sample 0's triangle count it 0 times (its color there is
             // whatever the lane computed; masked, not multiplied, in case it is not finite).
-            let has_first =
-                Mask8::from_bits((0..LANES).fold(0, |m, l| m | (u8::from(first[k][l] > 0) << l)));
-            let sum = Vec3x8::from_vecs(std::array::from_fn(|l| sums[x + l]));
-            let sum = has_first.select3(colors[k].mul_add(f, sum), sum);
-            let sum = bg_color.mul_add(b, sum);
+            let first = scratch.first[k];
+            let has_first = first.gt(F32x8::ZERO);
+            let sum = has_first.select3(scratch.colors[k].mul_add(first, sum), sum);
+            let sum = bg_color.mul_add(scratch.background[k], sum);
             let q = self.shade.quantize_colors(self.kernel, sum * inv_n);
+            let empty = scratch.empty[k];
             for (lane, px) in out.iter_mut().enumerate() {
-                *px = if background[k][lane] == n {
+                *px = if empty & (1 << lane) != 0 {
                     bg
                 } else {
                     q[lane]

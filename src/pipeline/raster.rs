@@ -291,7 +291,19 @@ impl SmallSetup8 {
         // The box's u16 pairs; the high halves are below 2^15 (image sides at most 16384), so
         // the arithmetic shift is the logical one.
         let low = i32x8::splat(0xffff);
-        let (bx0, by0, bx1, by1) = (b[1] & low, b[1] >> 16i32, b[2] & low, b[2] >> 16i32);
+        let (mut bx0, mut by0, mut bx1, mut by1) =
+            (b[1] & low, b[1] >> 16i32, b[2] & low, b[2] >> 16i32);
+        if shift != [0, 0] {
+            // A sample's plane: the box of the moved triangle's pixel centers, within the box
+            // of all samples (the one-sample box of `setup`: `-floor((half - v) / one)` to
+            // `floor((v - half) / one)`); a tighter box than all samples' is fewer blocks.
+            let half = i32x8::splat(FIXED_HALF);
+            let bits = FIXED_ONE.trailing_zeros() as i32;
+            let lo = |v: [i32x8; 3]| -((half - v[0].min(v[1]).min(v[2])) >> bits);
+            let hi = |v: [i32x8; 3]| (v[0].max(v[1]).max(v[2]) - half) >> bits;
+            (bx0, by0) = (bx0.max(lo(x)), by0.max(lo(y)));
+            (bx1, by1) = (bx1.min(hi(x)), by1.min(hi(y)));
+        }
         let s = |v: usize| i32x8::splat(v as i32);
         let x_start = bx0.max(s(tile.x0));
         let y_start = by0.max(s(tile.y0));

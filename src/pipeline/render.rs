@@ -23,7 +23,7 @@ use crate::model::color::{pack, quantize_rgb, unpack};
 use crate::model::lighting::Facing;
 use crate::pipeline::fixed::MAX_COORD;
 use crate::pipeline::framebuffer::TiledImage;
-use crate::pipeline::multisample::{Resolve, RowQueue};
+use crate::pipeline::multisample::{Resolve, RowScratch};
 use crate::pipeline::raster::{
     TILE_PIXELS, TileBuffers, TileRectPx, TileSamples, raster_tile, triangle,
 };
@@ -278,7 +278,7 @@ impl Prepared {
             &rect,
             planes,
             &mut PlaneCache::new(),
-            &mut RowQueue::default(),
+            &mut RowScratch::default(),
             ty,
             &mut row,
             |px, id, samples, color| {
@@ -537,12 +537,20 @@ impl Prepared {
         let rect = self.tile_rect(t);
         let resolve = self.multisample_resolve(kernel);
         cache.clear();
-        let mut queue = RowQueue::default();
+        let mut scratch = Box::<RowScratch>::default();
         let mut shaded = 0;
         for (y, row) in rgb.chunks_exact_mut(TILE_SIZE).enumerate() {
             let (inside, outside) = row.split_at_mut(if y < rect.h { rect.w } else { 0 });
             outside.fill(self.background);
-            shaded += resolve.row(&rect, planes, cache, &mut queue, y, inside, |_, _, _, _| {});
+            shaded += resolve.row(
+                &rect,
+                planes,
+                cache,
+                &mut scratch,
+                y,
+                inside,
+                |_, _, _, _| {},
+            );
         }
         shaded
     }

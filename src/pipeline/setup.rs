@@ -24,7 +24,7 @@ use std::ops::Range;
 use glam::{Vec2, Vec3, Vec4};
 
 use crate::pipeline::clip::{ClipVertex, clip_triangle};
-use crate::pipeline::fixed::{FIXED_ONE, Fixed};
+use crate::pipeline::fixed::{FIXED_HALF, FIXED_ONE, Fixed};
 use crate::pipeline::samples::SamplePattern;
 use crate::pipeline::tiles::{Bins, TileGrid, TileRuns};
 use crate::pipeline::vertex::{ScreenVertex, Vertices, project};
@@ -124,13 +124,26 @@ impl RasterTri {
         }
     }
 
-    /// This triangle moved by `shift` (fixed point): its box stays.
+    /// This triangle moved by `shift` (fixed point), its box narrowed to the moved
+    /// triangle's pixel centers (a sample's plane: see `raster_tile`).
     #[inline]
     #[must_use]
     pub fn shifted(&self, [dx, dy]: [i32; 2]) -> Self {
+        let (x, y) = (self.x.map(|v| v + dx), self.y.map(|v| v + dy));
+        let lo = |v: [i32; 3]| -(FIXED_HALF - v[0].min(v[1]).min(v[2])).div_euclid(FIXED_ONE);
+        let hi = |v: [i32; 3]| (v[0].max(v[1]).max(v[2]) - FIXED_HALF).div_euclid(FIXED_ONE);
+        let b = self.bbox.map(i32::from);
+        // Empty boxes stay empty (`x0 > x1`) within `u16`.
+        let bbox = [
+            b[0].max(lo(x)).min(b[2] + 1),
+            b[1].max(lo(y)).min(b[3] + 1),
+            b[2].min(hi(x)),
+            b[3].min(hi(y)),
+        ];
         Self {
-            x: self.x.map(|v| v + dx),
-            y: self.y.map(|v| v + dy),
+            x,
+            y,
+            bbox: bbox.map(|v| v.clamp(0, i32::from(u16::MAX)) as u16),
             ..*self
         }
     }
