@@ -89,6 +89,7 @@ pub mod simd;
 #[doc(hidden)]
 pub mod pipeline;
 mod teach;
+pub mod output;
 
 pub use model::{color, lighting, normals, vectors};
 pub use pipeline::{framebuffer, render};

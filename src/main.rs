@@ -1,5 +1,10 @@
 //! The `specula` command line: `render`, `explain` and `diagram`.
 //!
+//! `render` draws one frame of a scene, a range of frames (`--frame A..B`, one job of a farm)
+//! or every frame (`--animation`): to PNG files named by a `#` pattern, or to one animated
+//! GIF. Each frame is independent of the others: its pixels do not depend on which frames
+//! were rendered before it, in this process or any other.
+//!
 //! Unix manners: standard output carries only data (`--json` lines, `explain`'s text, or the
 //! PNG itself with `-o -`); the summary, the progress bar and errors go to standard error,
 //! and `--quiet` silences all but errors. Exit codes: 0 on success, 2 for bad input (scene,
@@ -17,11 +22,13 @@ use clap::{Parser, Subcommand, ValueEnum};
 use specula::diagram::{DiagramError, DiagramSpec, render_png, render_svg};
 use specula::explain::explain;
 use specula::framebuffer::{Framebuffer, write_atomically};
+use specula::output::{GifWriter, frame_path, has_frame_pattern};
 use specula::overlay::draw_overlays;
 use specula::render::{
     Frame, Isa, Kernel, RenderOptions, Renderer, StageTimes, prepare, tile_count,
 };
 use specula::scene::Scene;
+use specula::scene::animation::Animation;
 use specula::vectors::VectorKind;
 
 #[derive(Parser)]
@@ -78,17 +85,19 @@ struct ExplainArgs {
 
 #[derive(clap::Args)]
 struct DiagramArgs {
-    /// Output PNG (`-` for standard output).
+    /// Output PNG (`-` for standard output), or an animated GIF (`.gif`).
     #[arg(short, long, value_name = "fig.png")]
     output: Option<PathBuf>,
-    /// Angle of l from n in degrees, positive to the left.
+    /// Angle of l from n in degrees, positive to the left; a range A..B animates the figure
+    /// (a GIF: the light sweeps from A to B and back, one degree a frame, 25 frames a second).
     #[arg(
         long,
-        value_name = "DEG",
-        default_value_t = 40.0,
-        allow_negative_numbers = true
+        value_name = "DEG|A..B",
+        default_value = "40",
+        allow_hyphen_values = true,
+        value_parser = parse_angles
     )]
-    light_angle: f32,
+    light_angle: (f32, f32),
     /// Angle of v from n in degrees, positive to the left.
     #[arg(long, value_name = "DEG", default_value_t = -30.0, allow_negative_numbers = true)]
     view_angle: f32,
@@ -157,9 +166,20 @@ enum KernelArg {
 struct RenderArgs {
     /// Scene file (TOML, scene format v1). Without it, the embedded default scene.
     scene: Option<PathBuf>,
-    /// Output PNG (`-` for standard output).
+    /// Output PNG (`-` for standard output). A run of `#` in the file name is the frame
+    /// number, zero-padded (`out/frame_####.png`); a `.gif` is one animated GIF of every
+    /// frame rendered.
     #[arg(short, long, value_name = "OUT.png")]
     output: PathBuf,
+    /// The frame of an animated scene to render, or an inclusive range A..B (default: 0).
+    #[arg(long, value_name = "N|A..B", value_parser = parse_frame_range)]
+    frame: Option<(u32, u32)>,
+    /// Render every frame of the scene's animation.
+    #[arg(long, conflicts_with = "frame")]
+    animation: bool,
+    /// Leave frames whose output file already exists (to resume a job that was stopped).
+    #[arg(long)]
+    skip_existing: bool,
     /// Override the image width.
     #[arg(long, value_name = "W")]
     width: Option<u32>,
@@ -176,9 +196,12 @@ struct RenderArgs {
     /// Shading kernel.
     #[arg(long, value_enum, default_value = "simd")]
     kernel: KernelArg,
-    /// Render the frame N times after one warm-up and report the times.
-    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=100_000))]
-    frames: u32,
+    /// Render each frame N times after one warm-up and report the times.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    repeat: Option<u32>,
+    /// The old name of --repeat (deprecated: it says nothing about animation frames).
+    #[arg(long, value_name = "N", conflicts_with = "repeat", value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    frames: Option<u32>,
     /// Print one JSON line of figures on standard output instead of the summary.
     #[arg(long)]
     json: bool,
@@ -244,21 +267,36 @@ fn main() -> ExitCode {
     }
 }
 
+/// A scene at the size asked for; an animated scene's frame 0.
 fn load_scene(
     path: Option<&Path>,
     width: Option<u32>,
     height: Option<u32>,
     samples: Option<u32>,
 ) -> Result<Scene, Failure> {
-    let mut scene = match path {
-        Some(p) => Scene::load(p).map_err(Failure::input)?,
-        None => Scene::default_scene(),
+    load_animation(path, width, height, samples)?
+        .frame(0)
+        .map_err(Failure::input)
+}
+
+/// A scene with its animation (one frame without `[animation]`), at the size and with the
+/// samples per pixel asked for.
+fn load_animation(
+    path: Option<&Path>,
+    width: Option<u32>,
+    height: Option<u32>,
+    samples: Option<u32>,
+) -> Result<Animation, Failure> {
+    let mut animation = match path {
+        Some(p) => Animation::load(p).map_err(Failure::input)?,
+        None => Animation::default_scene(),
     };
+    let scene = animation.scene_mut();
     scene.set_size(width, height).map_err(Failure::input)?;
     if let Some(n) = samples {
         scene.image.samples = n;
     }
-    Ok(scene)
+    Ok(animation)
 }
 
 /// `--samples`: one of the standard sample counts.
@@ -355,66 +393,328 @@ fn median(v: &mut [f64]) -> f64 {
 }
 
 fn run_render(args: &RenderArgs, quiet: bool) -> Result<(), Failure> {
-    check_output_path(&args.output, "png")?;
+    let gif = is_gif(&args.output);
+    check_output_path(&args.output, if gif { "gif" } else { "png" })?;
     if args.json && is_stdout(&args.output) {
         return Err(Failure::input(
             "-o - and --json both write to standard output; expected one of them (write the PNG to a file, or drop --json)",
         ));
     }
-    let mut scene = load_scene(args.scene.as_deref(), args.width, args.height, args.samples)?;
-    scene.skip_hidden_faces = !args.draw_hidden_faces;
+    let repeat = repeat_count(args);
+    let mut animation =
+        load_animation(args.scene.as_deref(), args.width, args.height, args.samples)?;
+    animation.scene_mut().skip_hidden_faces = !args.draw_hidden_faces;
+    let (first, last) = frames_to_render(args, &animation)?;
+    if last > first && !gif && (is_stdout(&args.output) || !has_frame_pattern(&args.output)) {
+        let asked = if args.animation {
+            "--animation".to_string()
+        } else {
+            format!("--frame {first}..{last}")
+        };
+        return Err(Failure::input(format!(
+            "{asked} renders {} frames, but -o {} names one file; expected a # pattern for the frame number, like frame_####.png, or a .gif",
+            last - first + 1,
+            args.output.display()
+        )));
+    }
     let pool = thread_pool(args.threads)?;
-    let kernel = kernel_of(args.kernel);
+    let job = FrameJob {
+        animation: &animation,
+        kernel: kernel_of(args.kernel),
+        timed: if repeat > 1 || args.json { repeat } else { 0 },
+        threads: pool.current_num_threads(),
+        json: args.json,
+        quiet,
+    };
+    // The frames still to render; a GIF is one file, kept or rendered whole.
+    let exists =
+        |f: u32| args.skip_existing && !is_stdout(&args.output) && output_of(args, f).exists();
+    let todo: Vec<u32> = if gif {
+        if exists(first) {
+            Vec::new()
+        } else {
+            (first..=last).collect()
+        }
+    } else {
+        (first..=last).filter(|&f| !exists(f)).collect()
+    };
+    if todo.is_empty() {
+        job.report_skipped(first, last, &output_of(args, first));
+        return Ok(());
+    }
+    for f in (first..=last).filter(|f| !todo.contains(f)) {
+        job.report_skipped(f, f, &output_of(args, f));
+    }
+
     let tiles_done = AtomicUsize::new(0);
     let finished = AtomicBool::new(false);
     let show_progress = std::io::stderr().is_terminal() && !quiet;
-    let timed_frames = if args.frames > 1 || args.json {
-        args.frames
-    } else {
-        0
-    };
-
-    let (frame, times) = std::thread::scope(|s| {
+    std::thread::scope(|s| {
         if show_progress {
-            let total = tile_count(&scene) * (1 + timed_frames as usize);
+            let per_frame = tile_count(animation.scene()) * (1 + job.timed as usize);
             let (done, fin) = (&tiles_done, &finished);
+            let total = per_frame * todo.len();
             s.spawn(move || progress_bar(done, fin, total));
         }
-        let options = RenderOptions {
-            kernel,
-            isa: Isa::Detect,
-            count_coverage: false,
-            progress: Some(&tiles_done),
-        };
         let result = pool.install(|| {
             let mut renderer = Renderer::new();
-            let mut frame = renderer.render(&scene, &options);
-            let mut times: Vec<StageTimes> = Vec::new();
-            for _ in 0..timed_frames {
-                renderer.recycle(frame);
-                frame = renderer.render(&scene, &options);
-                times.push(frame.stats.times);
+            if gif {
+                job.render_gif(&mut renderer, &todo, &args.output, &tiles_done)
+            } else {
+                for &f in &todo {
+                    let out = output_of(args, f);
+                    let (image, line) = job.render(&mut renderer, f, &out, &tiles_done)?;
+                    write_output(&out, |w| image.encode_png(w))?;
+                    job.print(line.as_deref());
+                }
+                Ok(())
             }
-            (frame, times)
         });
         finished.store(true, Ordering::Relaxed);
         result
-    });
+    })
+}
 
-    let mut image = frame.image.to_framebuffer();
-    if !scene.overlays.is_empty() {
-        let prepared = pool.install(|| prepare(&scene, kernel, &mut StageTimes::default()));
-        draw_overlays(&scene, &prepared, kernel, &mut image)
-            .map_err(|e| Failure::input(format!("{}: {e}", scene.name)))?;
+/// Writes a JSON line on standard output; a closed pipe is not an error (the reader has what
+/// it wanted, as for `cat`).
+fn json_out(line: &str) {
+    let _ = writeln!(std::io::stdout().lock(), "{line}");
+}
+
+/// Writes an animated GIF of `count` frames of `size` to `path`, atomically: the frames are
+/// made (`frame(i)`) and encoded one at a time inside the write, so that a failure or a kill
+/// leaves no partial file, and memory does not grow with the number of frames.
+fn write_gif(
+    path: &Path,
+    (width, height): (usize, usize),
+    fps: f32,
+    count: usize,
+    mut frame: impl FnMut(usize) -> Result<Framebuffer, Failure>,
+) -> Result<(), Failure> {
+    let mut failure = None;
+    let io = |e: specula::output::GifError| image::ImageError::IoError(e.into());
+    let written = write_atomically(path, |w| {
+        let mut gif = GifWriter::new(w, width, height, fps).map_err(io)?;
+        for i in 0..count {
+            match frame(i) {
+                Ok(image) => gif.push(&image).map_err(io)?,
+                Err(e) => {
+                    failure = Some(e);
+                    let stopped = std::io::Error::other("a frame failed");
+                    return Err(image::ImageError::IoError(stopped));
+                }
+            }
+        }
+        gif.finish().map_err(io)?;
+        Ok(())
+    });
+    match failure {
+        Some(f) => Err(f),
+        None => written.map_err(Failure::output),
     }
-    write_output(&args.output, |w| image.encode_png(w))?;
-    let threads = pool.current_num_threads();
-    if args.json {
-        println!("{}", json_line(&scene, &frame, &times, threads, kernel));
-    } else if !quiet {
-        eprintln!("{}", summary(&scene, &frame, &times, &args.output, threads));
+}
+
+/// `--repeat N`, or the deprecated `--frames N` with a note on stderr.
+fn repeat_count(args: &RenderArgs) -> u32 {
+    if let Some(n) = args.frames {
+        eprintln!(
+            "specula: note: --frames is deprecated, use --repeat {n} (it times {n} renders of each frame; --frame N picks an animation frame)"
+        );
+        return n;
     }
-    Ok(())
+    args.repeat.unwrap_or(1)
+}
+
+/// The inclusive range of frames asked for: `--frame`, every frame with `--animation`, or
+/// frame 0.
+fn frames_to_render(args: &RenderArgs, animation: &Animation) -> Result<(u32, u32), Failure> {
+    let count = animation.frames();
+    let (first, last) = match args.frame {
+        Some(range) => range,
+        None if args.animation => (0, count - 1),
+        None => (0, 0),
+    };
+    if last >= count {
+        let shown = if first == last {
+            format!("{first}")
+        } else {
+            format!("{first}..{last}")
+        };
+        let has = if animation.is_animated() {
+            format!("{count} frames (0..={})", count - 1)
+        } else {
+            "no [animation], so one frame (0)".to_string()
+        };
+        return Err(Failure::input(format!(
+            "--frame {shown}: {} has {has}",
+            animation.scene().name
+        )));
+    }
+    Ok((first, last))
+}
+
+/// The output file of `frame`: the `#` pattern filled in (a GIF's name as it is).
+fn output_of(args: &RenderArgs, frame: u32) -> PathBuf {
+    if is_gif(&args.output) {
+        args.output.clone()
+    } else {
+        frame_path(&args.output, frame)
+    }
+}
+
+/// The output is an animated GIF (named `.gif`).
+fn is_gif(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("gif"))
+}
+
+/// `N` or `A..B` (inclusive; `A..=B` too): frame numbers.
+fn parse_frame_range(s: &str) -> Result<(u32, u32), String> {
+    let number = |t: &str| {
+        t.trim().parse::<u32>().map_err(|_| {
+            format!(
+                "`{s}`: `{t}` is not a frame number; expected N or A..B with non-negative integers"
+            )
+        })
+    };
+    let (first, last) = match s.split_once("..") {
+        Some((a, b)) => (number(a)?, number(b.strip_prefix('=').unwrap_or(b))?),
+        None => (number(s)?, number(s)?),
+    };
+    if first > last {
+        return Err(format!(
+            "`{s}`: the range runs backward; expected A..B with A <= B"
+        ));
+    }
+    Ok((first, last))
+}
+
+/// What every frame of one `render` shares.
+struct FrameJob<'a> {
+    animation: &'a Animation,
+    kernel: Kernel,
+    /// Timed renders after the first (`--repeat`), 0 for one render.
+    timed: u32,
+    threads: usize,
+    json: bool,
+    quiet: bool,
+}
+
+impl FrameJob<'_> {
+    /// Renders frame `f` (with its timed repeats and overlays): the image, and the line that
+    /// reports it (a JSON line, a summary, or nothing with `--quiet`).
+    fn render(
+        &self,
+        renderer: &mut Renderer,
+        f: u32,
+        out: &Path,
+        progress: &AtomicUsize,
+    ) -> Result<(Framebuffer, Option<String>), Failure> {
+        let scene = self.animation.frame(f).map_err(Failure::input)?;
+        let options = RenderOptions {
+            kernel: self.kernel,
+            isa: Isa::Detect,
+            count_coverage: false,
+            progress: Some(progress),
+        };
+        let mut frame = renderer.render(&scene, &options);
+        let mut times: Vec<StageTimes> = Vec::new();
+        for _ in 0..self.timed {
+            renderer.recycle(frame);
+            frame = renderer.render(&scene, &options);
+            times.push(frame.stats.times);
+        }
+        let mut image = frame.image.to_framebuffer();
+        if !scene.overlays.is_empty() {
+            let prepared = prepare(&scene, self.kernel, &mut StageTimes::default());
+            draw_overlays(&scene, &prepared, self.kernel, &mut image)
+                .map_err(|e| Failure::input(format!("{}: {e}", scene.name)))?;
+        }
+        let shown = self.animation.is_animated().then_some(f);
+        let line = if self.json {
+            Some(json_line(
+                &scene,
+                &frame,
+                &times,
+                self.threads,
+                self.kernel,
+                f,
+                out,
+            ))
+        } else if !self.quiet {
+            Some(summary(&scene, &frame, &times, out, self.threads, shown))
+        } else {
+            None
+        };
+        renderer.recycle(frame);
+        Ok((image, line))
+    }
+
+    /// Renders `frames` into one animated GIF at `path`, written atomically: a failure or a
+    /// kill leaves no partial file. The frames' lines are printed once the file is written.
+    fn render_gif(
+        &self,
+        renderer: &mut Renderer,
+        frames: &[u32],
+        path: &Path,
+        progress: &AtomicUsize,
+    ) -> Result<(), Failure> {
+        let size = &self.animation.scene().image;
+        let (width, height) = (size.width as usize, size.height as usize);
+        let mut lines = Vec::with_capacity(frames.len());
+        write_gif(
+            path,
+            (width, height),
+            self.animation.fps(),
+            frames.len(),
+            |i| {
+                let (image, line) = self.render(renderer, frames[i], path, progress)?;
+                lines.push(line);
+                Ok(image)
+            },
+        )?;
+        for line in &lines {
+            self.print(line.as_deref());
+        }
+        Ok(())
+    }
+
+    /// Prints a frame's line: JSON on standard output, a summary on standard error. A reader
+    /// that closed standard output (`| head -1`) stops the lines, not the render.
+    fn print(&self, line: Option<&str>) {
+        match line {
+            Some(l) if self.json => json_out(l),
+            Some(l) => eprintln!("{l}"),
+            None => {}
+        }
+    }
+
+    /// Reports frames `first..=last` left as they are by `--skip-existing`.
+    fn report_skipped(&self, first: u32, last: u32, out: &Path) {
+        let name = &self.animation.scene().name;
+        if self.json {
+            for f in first..=last {
+                let value = serde_json::json!({
+                    "renderer": "specula",
+                    "scene": name,
+                    "frame": f,
+                    "output": out.display().to_string(),
+                    "skipped": true,
+                });
+                json_out(&value.to_string());
+            }
+        } else if !self.quiet {
+            let frames = if first == last {
+                format!("frame {first}")
+            } else {
+                format!("frames {first}..{last}")
+            };
+            eprintln!(
+                "{name} {frames}: {} exists, skipped (--skip-existing)",
+                out.display()
+            );
+        }
+    }
 }
 
 fn kernel_of(k: KernelArg) -> Kernel {
@@ -459,8 +759,18 @@ fn run_diagram(args: &DiagramArgs) -> Result<(), Failure> {
         }
         _ => {}
     }
+    let gif = png_out.is_some_and(is_gif);
+    let angles = light_sweep(args.light_angle);
+    if angles.len() > 1 {
+        let (a, b) = args.light_angle;
+        if !gif || svg_out.is_some() {
+            return Err(Failure::input(format!(
+                "--light-angle {a}..{b} animates the figure; expected -o NAME.gif (and no --svg)"
+            )));
+        }
+    }
     if let Some(png) = png_out {
-        check_output_path(png, "png")?;
+        check_output_path(png, if gif { "gif" } else { "png" })?;
     }
     if let Some(svg) = svg_out {
         check_output_path(svg, "svg")?;
@@ -478,46 +788,50 @@ fn run_diagram(args: &DiagramArgs) -> Result<(), Failure> {
             })
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let spec = DiagramSpec {
-        light_angle_deg: args.light_angle,
-        view_angle_deg: args.view_angle,
-        eta_l: args.eta.0,
-        eta_t: args.eta.1,
-        vectors,
-        width: args.size.0,
-        height: args.size.1,
-        equations: args.equations,
-    };
-    spec.validate().map_err(|e| {
-        // The library names the spec's field; a command-line user typed the flag.
-        let flag = match &e {
-            DiagramError::Angle {
-                option: "light_angle_deg",
-                ..
-            } => "--light-angle",
-            DiagramError::Angle { .. } => "--view-angle",
-            DiagramError::Eta { .. } => "--eta",
-            DiagramError::Size { .. } => "--size",
-            DiagramError::Draw(_) => return Failure::input(e),
-        };
-        Failure::input(format!("{flag}: {e}"))
-    })?;
+    let specs: Vec<DiagramSpec> = angles
+        .iter()
+        .map(|&light_angle_deg| DiagramSpec {
+            light_angle_deg,
+            view_angle_deg: args.view_angle,
+            eta_l: args.eta.0,
+            eta_t: args.eta.1,
+            vectors: vectors.clone(),
+            width: args.size.0,
+            height: args.size.1,
+            equations: args.equations,
+        })
+        .collect();
+    for spec in &specs {
+        spec.validate().map_err(|e| {
+            // The library names the spec's field; a command-line user typed the flag.
+            let flag = match &e {
+                DiagramError::Angle {
+                    option: "light_angle_deg",
+                    ..
+                } => "--light-angle",
+                DiagramError::Angle { .. } => "--view-angle",
+                DiagramError::Eta { .. } => "--eta",
+                DiagramError::Size { .. } => "--size",
+                DiagramError::Draw(_) => return Failure::input(e),
+            };
+            Failure::input(format!("{flag}: {e}"))
+        })?;
+    }
+    let spec = &specs[0];
+    if gif && let Some(path) = png_out {
+        // Every figure is drawn inside the atomic write: a failure writes nothing.
+        let size = (spec.width as usize, spec.height as usize);
+        return write_gif(path, size, DIAGRAM_FPS, specs.len(), |i| {
+            figure_image(&specs[i])
+        });
+    }
     // Both figures are drawn before either is written, so a failure writes neither.
     let image = match png_out {
-        Some(_) => {
-            let pixmap = render_png(&spec).map_err(Failure::input)?;
-            let mut image =
-                Framebuffer::filled(pixmap.width() as usize, pixmap.height() as usize, [0; 3]);
-            for (dst, px) in image.pixels_mut().chunks_exact_mut(3).zip(pixmap.pixels()) {
-                let c = px.demultiply();
-                dst.copy_from_slice(&[c.red(), c.green(), c.blue()]);
-            }
-            Some(image)
-        }
+        Some(_) => Some(figure_image(spec)?),
         None => None,
     };
     let svg = match svg_out {
-        Some(_) => Some(render_svg(&spec).map_err(Failure::input)?),
+        Some(_) => Some(render_svg(spec).map_err(Failure::input)?),
         None => None,
     };
     if let (Some(path), Some(image)) = (png_out, image) {
@@ -532,15 +846,66 @@ fn run_diagram(args: &DiagramArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// The one-line summary of a render: what was drawn, and its times. With timed frames
-/// (`--frames N`) the times are the medians over those frames, with the fastest frame's
-/// total; otherwise the one frame's.
+/// Frames per second of an animated figure: one degree of the light a frame.
+const DIAGRAM_FPS: f32 = 25.0;
+
+/// The light angles of the figure's frames for `--light-angle A..B`: from A to B one degree
+/// a frame (the last step shorter if the span is not whole degrees), and back to just after
+/// A, so that the GIF loops without a jump. One angle for a plain `--light-angle DEG`.
+fn light_sweep((a, b): (f32, f32)) -> Vec<f32> {
+    let steps = (b - a).abs().ceil() as usize;
+    if steps == 0 {
+        return vec![a];
+    }
+    let there: Vec<f32> = (0..=steps)
+        .map(|i| {
+            if i == steps {
+                b
+            } else {
+                a + (b - a).signum() * i as f32
+            }
+        })
+        .collect();
+    let back = there[1..steps].iter().rev().copied();
+    there.iter().copied().chain(back).collect()
+}
+
+/// `DEG` (one figure) or `A..B` (the light sweeping from A to B and back), in degrees.
+fn parse_angles(s: &str) -> Result<(f32, f32), String> {
+    let number = |t: &str| {
+        t.trim()
+            .parse::<f32>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| format!("`{s}`: `{t}` is not a number of degrees; expected DEG or A..B, like 40 or 10..80"))
+    };
+    match s.split_once("..") {
+        Some((a, b)) => Ok((number(a)?, number(b)?)),
+        None => number(s).map(|v| (v, v)),
+    }
+}
+
+/// The textbook figure as an RGB image.
+fn figure_image(spec: &DiagramSpec) -> Result<Framebuffer, Failure> {
+    let pixmap = render_png(spec).map_err(Failure::input)?;
+    let mut image = Framebuffer::filled(pixmap.width() as usize, pixmap.height() as usize, [0; 3]);
+    for (dst, px) in image.pixels_mut().chunks_exact_mut(3).zip(pixmap.pixels()) {
+        let c = px.demultiply();
+        dst.copy_from_slice(&[c.red(), c.green(), c.blue()]);
+    }
+    Ok(image)
+}
+
+/// The one-line summary of a render: what was drawn, and its times. With timed renders
+/// (`--repeat N`) the times are the medians over those renders, with the fastest one's
+/// total; otherwise the one render's. An animation's frame is named after the scene.
 fn summary(
     scene: &Scene,
     frame: &Frame,
     times: &[StageTimes],
     out: &Path,
     threads: usize,
+    frame_number: Option<u32>,
 ) -> String {
     let s = &frame.stats;
     let one = [s.times];
@@ -548,7 +913,7 @@ fn summary(
     let stage = |f: fn(&StageTimes) -> Duration| stage_median(times, f);
     let total = if times.len() > 1 {
         format!(
-            "total {:.1} ms median, {:.1} ms min over {} frames",
+            "total {:.1} ms median, {:.1} ms min over {} renders",
             stage(|t| t.total),
             min_total(times),
             times.len()
@@ -561,11 +926,14 @@ fn summary(
     } else {
         out.display().to_string()
     };
+    let name = match frame_number {
+        Some(f) => format!("{} frame {f}", scene.name),
+        None => scene.name.clone(),
+    };
     format!(
-        "{} {}x{}: {} triangles in, {} drawn ({} culled, {} hidden, {} outside, {} degenerate), {} pixels shaded; \
+        "{name} {}x{}: {} triangles in, {} drawn ({} culled, {} hidden, {} outside, {} degenerate), {} pixels shaded; \
          vertex {:.1} ms, setup+bin {:.1} ms, raster {:.1} ms, shade {:.1} ms (cpu, {:.1} ms wall), \
          compose {:.1} ms, {total} on {threads} thread{} -> {shown}",
-        scene.name,
         frame.image.grid().width,
         frame.image.grid().height,
         s.setup.input,
@@ -600,17 +968,23 @@ fn min_total(times: &[StageTimes]) -> f64 {
     if min.is_finite() { min } else { 0.0 }
 }
 
+/// The JSON line of a render: the frame, where it went, and the figures of [`summary`].
+/// `frames` is the number of timed renders (`--repeat`), as before animation existed.
 fn json_line(
     scene: &Scene,
     frame: &Frame,
     times: &[StageTimes],
     threads: usize,
     kernel: Kernel,
+    frame_number: u32,
+    out: &Path,
 ) -> String {
     let stage = |f: fn(&StageTimes) -> Duration| stage_median(times, f);
     let value = serde_json::json!({
         "renderer": "specula",
         "scene": scene.name,
+        "frame": frame_number,
+        "output": out.display().to_string(),
         "width": frame.image.grid().width,
         "height": frame.image.grid().height,
         "triangles": scene.triangle_count(),

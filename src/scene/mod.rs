@@ -8,6 +8,7 @@ pub mod file;
 pub mod camera;
 pub mod mesh;
 mod types;
+pub mod animation;
 mod parse;
 
 pub use types::*;

@@ -19,6 +19,7 @@ use serde::Deserialize;
 use serde::de::{self, Deserializer, MapAccess, SeqAccess, Visitor};
 use toml::Spanned;
 
+use super::animation::{Animation, RawAnimation};
 use super::camera::{Camera, CameraError};
 use super::file::{MAX_SCENE_BYTES, read_regular};
 use super::mesh::generators::Generator;
@@ -34,22 +35,10 @@ use crate::model::lighting::{
 use crate::model::vectors::VectorKind;
 
 impl Scene {
-    /// Reads and validates the scene file at `path`, loading its meshes.
+    /// Reads and validates the scene file at `path`, loading its meshes. An animated scene
+    /// gives its frame 0 ([`Animation::load`] gives every frame).
     pub fn load(path: &Path) -> Result<Self, SceneError> {
-        let display = path.display().to_string();
-        if path.is_dir() {
-            return Err(SceneError::IsDirectory { path: display });
-        }
-        let bytes = read_regular(path, MAX_SCENE_BYTES).map_err(|source| SceneError::Io {
-            path: display.clone(),
-            source,
-        })?;
-        let text = text_of(&bytes).map_err(|line| SceneError::NotText {
-            path: display.clone(),
-            line,
-        })?;
-        let base = path.parent().unwrap_or(Path::new("."));
-        Self::parse(text, &display, base)
+        load_animation(path).map(Animation::into_first_frame)
     }
 
     /// The embedded default scene (generated meshes only).
@@ -62,19 +51,68 @@ impl Scene {
             .expect("the embedded default scene is valid")
     }
 
-    /// Parses scene text; `name` is used in messages, `base` resolves mesh paths.
+    /// Parses scene text; `name` is used in messages, `base` resolves mesh paths. An
+    /// animated scene gives its frame 0.
     pub fn parse(text: &str, name: &str, base: &Path) -> Result<Self, SceneError> {
-        let src = Source { name, text };
-        let deserializer = toml::Deserializer::parse(text).map_err(|e| src.toml_error(&e, ""))?;
-        let raw: RawScene = serde_path_to_error::deserialize(deserializer).map_err(|e| {
-            // Spanned<T> fields show up as a private segment of the path; users never see it.
-            let key = e
-                .path()
-                .to_string()
-                .replace(".$__serde_spanned_private_value", "");
-            src.toml_error(e.inner(), if key == "." { "" } else { &key })
-        })?;
-        raw.build(&src, base)
+        parse_animation(text, name, base).map(Animation::into_first_frame)
+    }
+}
+
+impl Animation {
+    /// Reads and validates the scene file at `path`, loading its meshes, with its
+    /// `[animation]` (one frame without).
+    pub fn load(path: &Path) -> Result<Self, SceneError> {
+        load_animation(path)
+    }
+
+    /// Parses scene text with its `[animation]`; `name` is used in messages, `base` resolves
+    /// mesh paths.
+    pub fn parse(text: &str, name: &str, base: &Path) -> Result<Self, SceneError> {
+        parse_animation(text, name, base)
+    }
+}
+
+fn load_animation(path: &Path) -> Result<Animation, SceneError> {
+    let display = path.display().to_string();
+    if path.is_dir() {
+        return Err(SceneError::IsDirectory { path: display });
+    }
+    let bytes = read_regular(path, MAX_SCENE_BYTES).map_err(|source| SceneError::Io {
+        path: display.clone(),
+        source,
+    })?;
+    let text = text_of(&bytes).map_err(|line| SceneError::NotText {
+        path: display.clone(),
+        line,
+    })?;
+    let base = path.parent().unwrap_or(Path::new("."));
+    parse_animation(text, &display, base)
+}
+
+/// The scene is built first, then its animation is checked against it.
+fn parse_animation(text: &str, name: &str, base: &Path) -> Result<Animation, SceneError> {
+    let src = Source { name, text };
+    let deserializer = toml::Deserializer::parse(text).map_err(|e| src.toml_error(&e, ""))?;
+    let mut raw: RawScene = serde_path_to_error::deserialize(deserializer).map_err(|e| {
+        // Spanned<T> fields show up as a private segment of the path; users never see it.
+        let key = e
+            .path()
+            .to_string()
+            .replace(".$__serde_spanned_private_value", "");
+        src.toml_error(e.inner(), if key == "." { "" } else { &key })
+    })?;
+    let animation = raw.animation.take();
+    let up = raw.camera.up.as_ref().map_or(Vec3::Y, |u| u.get_ref().0);
+    let materials: Vec<String> = raw.materials.keys().cloned().collect();
+    let scene = raw.build(&src, base)?;
+    match animation {
+        None => Ok(Animation::still(scene, up)),
+        Some(a) => {
+            let at = a.span();
+            let invalid =
+                |span: &Range<usize>, key: &str, message: String| src.invalid(span, key, message);
+            a.into_inner().build(&invalid, &at, scene, up, &materials)
+        }
     }
 }
 
@@ -374,6 +412,7 @@ struct RawScene {
     objects: Vec<RawObject>,
     #[serde(default)]
     overlays: Vec<Spanned<RawOverlay>>,
+    animation: Option<Spanned<RawAnimation>>,
 }
 
 #[derive(Deserialize)]
