@@ -56,6 +56,8 @@
 //! - **Teaching** (`src/teach/`): [`explain`] (every term at one pixel), [`overlay`] (the
 //!   vectors drawn on a render) and [`diagram`] (the textbook figure), drawn with the
 //!   figure primitives and the embedded font.
+//! - **Output** ([`output`]): the files of many frames, frame-numbered names and animated
+//!   GIFs. A scene's frames come from [`scene::animation`].
 //!
 //! Imports run one way, down this list and down each folder's list; `.ci/check_layers.py`
 //! fails on a wrong-way import or a cycle.

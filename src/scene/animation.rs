@@ -445,10 +445,11 @@ impl Animation {
                         CameraError::UpParallel if self.turntable.is_some() => None,
                         _ => eye.or(target),
                     };
-                    Bad {
-                        track,
-                        message: e.to_string(),
-                    }
+                    let message = match e {
+                        CameraError::FieldOfView => format!("{} degrees: {e}", camera.2),
+                        _ => e.to_string(),
+                    };
+                    Bad { track, message }
                 })?;
         }
         Ok(())

@@ -65,7 +65,7 @@ fn frames_and_json_report_the_contract_keys() {
         scene.to_str().unwrap(),
         "-o",
         out.to_str().unwrap(),
-        "--frames",
+        "--repeat",
         "3",
         "--json",
     ]);
@@ -597,7 +597,7 @@ fn timed_frames_report_the_median_and_the_minimum() {
         scene.to_str().unwrap(),
         "-o",
         out.to_str().unwrap(),
-        "--frames",
+        "--repeat",
         "4",
         "--threads",
         "2",
@@ -605,7 +605,7 @@ fn timed_frames_report_the_median_and_the_minimum() {
     let err = stderr(&o);
     assert_eq!(err.lines().count(), 1, "{err}");
     assert!(
-        err.contains("ms median, ") && err.contains("ms min over 4 frames on 2 threads"),
+        err.contains("ms median, ") && err.contains("ms min over 4 renders on 2 threads"),
         "{err}"
     );
     std::fs::remove_dir_all(dir).unwrap();

@@ -3,6 +3,7 @@
 
 mod common;
 
+mod animation;
 mod cli;
 mod core_props;
 mod diagram;
