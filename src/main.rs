@@ -81,6 +81,9 @@ struct ExplainArgs {
     /// samples`).
     #[arg(long, value_name = "N", value_parser = parse_samples)]
     samples: Option<u32>,
+    /// The frame of an animated scene whose pixel is explained.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    frame: u32,
 }
 
 #[derive(clap::Args)]
@@ -265,18 +268,6 @@ fn main() -> ExitCode {
             ExitCode::from(f.code)
         }
     }
-}
-
-/// A scene at the size asked for; an animated scene's frame 0.
-fn load_scene(
-    path: Option<&Path>,
-    width: Option<u32>,
-    height: Option<u32>,
-    samples: Option<u32>,
-) -> Result<Scene, Failure> {
-    load_animation(path, width, height, samples)?
-        .frame(0)
-        .map_err(Failure::input)
 }
 
 /// A scene with its animation (one frame without `[animation]`), at the size and with the
@@ -726,7 +717,9 @@ fn kernel_of(k: KernelArg) -> Kernel {
 }
 
 fn run_explain(args: &ExplainArgs) -> Result<(), Failure> {
-    let scene = load_scene(args.scene.as_deref(), args.width, args.height, args.samples)?;
+    let scene = load_animation(args.scene.as_deref(), args.width, args.height, args.samples)?
+        .frame(args.frame)
+        .map_err(|e| Failure::input(format!("--frame {}: {e}", args.frame)))?;
     let (eta_l, eta_t) = args.eta;
     if !(eta_l.is_finite() && eta_t.is_finite() && eta_l > 0.0 && eta_t > 0.0) {
         return Err(Failure::input(format!(

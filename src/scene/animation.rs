@@ -191,7 +191,10 @@ impl Track {
                     + m2 * (u3 - u2)
             }
         };
-        value.as_vec3()
+        // A smooth curve can overshoot its keys by up to about 60 %: near f32's largest
+        // value that would be infinite, and every value of a scene is finite.
+        let max = glam::DVec3::splat(f64::from(f32::MAX));
+        value.clamp(-max, max).as_vec3()
     }
 }
 

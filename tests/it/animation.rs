@@ -689,3 +689,29 @@ fn repeat_times_each_frame_and_frames_is_a_deprecated_name_for_it() {
     );
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn explain_takes_a_frame() {
+    let text = |frame: &str| {
+        let o = specula_ok(&["explain", &orbit(), "--pixel", "400,300", "--frame", frame]);
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    // The light's keys: [-6, 3, 3] at frame 0, [0, 3.5, 6.5] at frame 24.
+    assert!(
+        text("0").contains("point at (-6.0000, 3.0000, 3.0000)"),
+        "{}",
+        text("0")
+    );
+    assert!(
+        text("24").contains("point at (0.0000, 3.5000, 6.5000)"),
+        "{}",
+        text("24")
+    );
+    let o = specula(&["explain", &orbit(), "--pixel", "400,300", "--frame", "48"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("--frame 48") && stderr(&o).contains("0..=47"),
+        "{}",
+        stderr(&o)
+    );
+}
