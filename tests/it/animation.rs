@@ -715,3 +715,16 @@ fn explain_takes_a_frame() {
         stderr(&o)
     );
 }
+
+#[test]
+fn a_smooth_track_near_the_largest_number_stays_finite() {
+    // Past the inner key the curve overshoots 3.4e38 by about 15 % (the tangent there is
+    // (3.4e38 + 3.4e38) / 20 per frame): more than f32 holds.
+    let a = animation(
+        "[[objects]]\nmesh = { cube = { } }\n[animation]\nframes = 21\n[[animation.tracks]]\n\
+         target = \"objects[0].translate\"\ninterpolation = \"smooth\"\n\
+         keys = [[0, [-3.4e38, 0, 0]], [10, [3.4e38, 0, 0]], [20, [3.4e38, 0, 0]]]\n",
+    );
+    let x = a.frame(13).unwrap().objects[0].transform.translate.x;
+    assert_eq!(x, f32::MAX);
+}
