@@ -17,9 +17,9 @@ use std::path::{Path, PathBuf};
 
 use crate::pipeline::framebuffer::Framebuffer;
 
-/// NeuQuant's sampling factor (1 = every pixel, best and slowest; 30 = fastest). 10 is the
-/// `gif` crate's own recommendation: a palette no worse to the eye on shaded renders, in a
-/// tenth of the time of 1.
+/// NeuQuant's sampling factor (1 = every pixel, best and slowest; 30 = fastest): 10, the
+/// `gif` crate's recommendation, is 6-8 times faster than 1 for a mean error of a quarter of
+/// a level (`docs/decisions.md`, D41).
 pub const GIF_QUANTIZER_SPEED: i32 = 10;
 
 /// The byte range of the last run of `#` in the file name of `path`, as an offset into the
