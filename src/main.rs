@@ -47,7 +47,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Render a scene file (or the embedded default scene) to a PNG.
+    /// Render a scene file (or the embedded default scene) to a PNG; an animation's frames
+    /// to numbered PNGs or an animated GIF.
     Render(RenderArgs),
     /// Explain the shading of one pixel: every vector and term of the equation.
     Explain(ExplainArgs),
@@ -205,7 +206,7 @@ struct RenderArgs {
     /// The old name of --repeat (deprecated: it says nothing about animation frames).
     #[arg(long, value_name = "N", conflicts_with = "repeat", value_parser = clap::value_parser!(u32).range(1..=100_000))]
     frames: Option<u32>,
-    /// Print one JSON line of figures on standard output instead of the summary.
+    /// Print one JSON line of figures per frame on standard output instead of the summary.
     #[arg(long)]
     json: bool,
     /// Rasterize the inner faces of solids (built-in spheres, tori, cubes, capped cylinders)
