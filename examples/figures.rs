@@ -5,7 +5,8 @@
 //! ```
 //!
 //! - `default.png`: the embedded default scene;
-//! - `overlay.png`: `examples/overlay.toml`, with its vector overlays;
+//! - `overlay.png`: `examples/overlay.toml`, with its vector overlays, at 4 samples per
+//!   pixel (`--samples 4`), as every picture of a render here;
 //! - `diagram.png` / `diagram.svg`: the textbook figure with the relations filled in;
 //! - `diagram_tir.png`: the same from inside glass, past the critical angle.
 
@@ -45,8 +46,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         frame.stats.times.total.as_secs_f64() * 1e3
     );
 
-    // A render with overlays, as `specula render examples/overlay.toml -o overlay.png` draws it.
-    let scene = Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/overlay.toml"))?;
+    // A render with overlays, as `specula render examples/overlay.toml --samples 4 -o
+    // overlay.png` draws it.
+    let mut scene =
+        Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/overlay.toml"))?;
+    scene.image.samples = 4;
     let frame = render(&scene, &RenderOptions::default());
     let mut image = frame.image.to_framebuffer();
     let prepared = prepare(&scene, Kernel::Simd, &mut StageTimes::default());

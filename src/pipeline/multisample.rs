@@ -277,9 +277,11 @@ impl Resolve<'_> {
             let mut ids = [NO_TRIANGLE; LANES];
             ids[..end - start].copy_from_slice(&scratch.id[start..end]);
             let x0 = scratch.x[start];
+            // (The queue is in segment order; within a segment, pixels of three groups come
+            // first, so columns may go down: the offsets are signed.)
             let offsets = F32x8::new(std::array::from_fn(|l| {
                 if start + l < end {
-                    f32::from(scratch.x[start + l] - x0)
+                    f32::from(scratch.x[start + l]) - f32::from(x0)
                 } else {
                     0.0
                 }

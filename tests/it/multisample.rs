@@ -127,6 +127,7 @@ fn multisampled_images_do_not_depend_on_the_thread_count() {
 fn interiors_are_shaded_once_as_without_multisampling() {
     let mut s = Scene::default_scene();
     s.set_size(Some(480), Some(270)).unwrap();
+    s.image.samples = 1;
     let plain = render(&s, &RenderOptions::default());
     s.image.samples = 4;
     let four = render(&s, &RenderOptions::default());
@@ -148,6 +149,96 @@ fn interiors_are_shaded_once_as_without_multisampling() {
         p4 > p1 && p4 * 100 < p1 * 130,
         "{p1} shades at 1x, {p4} at 4x"
     );
+}
+
+/// Inside an object, every multisampled pixel lies within the colors around it without
+/// multisampling: per channel, within the range of the one-sample pixels of its 3x3
+/// neighbourhood, where those nine show one object. (A pixel's triangles are shaded at its
+/// center; where the center lies off a triangle at a silhouette, the shading extrapolates,
+/// as OpenGL's does without sample shading, and those pixels are left out.) On finely
+/// tessellated spheres and a torus, where many pixels hold three triangles, in every
+/// shading mode and pattern.
+#[test]
+fn multisampled_pixels_stay_within_their_neighbourhood() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/overlay.toml");
+    for base in [Scene::default_scene(), Scene::load(&path).unwrap()] {
+        let objects = object_ids(&base);
+        let (w, h) = (base.image.width as usize, base.image.height as usize);
+        for shading in ["phong", "gouraud", "flat"] {
+            for samples in [4, 8, 16] {
+                let mut s = base.clone();
+                s.overlays.clear();
+                s.shading = match shading {
+                    "phong" => specula::scene::ShadingMode::Phong,
+                    "gouraud" => specula::scene::ShadingMode::Gouraud,
+                    _ => specula::scene::ShadingMode::Flat,
+                };
+                s.image.samples = 1;
+                let plain = render(&s, &RenderOptions::default()).image.to_framebuffer();
+                s.image.samples = samples;
+                let aa = render(&s, &RenderOptions::default()).image.to_framebuffer();
+                let (mut checked, mut outside) = (0, Vec::new());
+                for y in 1..h - 1 {
+                    for x in 1..w - 1 {
+                        let near: Vec<(usize, usize)> =
+                            (0..9).map(|k| (x + k % 3 - 1, y + k / 3 - 1)).collect();
+                        let id = objects[y * w + x];
+                        if id.is_none() || near.iter().any(|&(nx, ny)| objects[ny * w + nx] != id) {
+                            continue;
+                        }
+                        checked += 1;
+                        let got = aa.pixel(x, y).unwrap();
+                        let colors: Vec<[u8; 3]> = near
+                            .iter()
+                            .map(|&(nx, ny)| plain.pixel(nx, ny).unwrap())
+                            .collect();
+                        let off = (0..3).any(|c| {
+                            let lo = colors.iter().map(|p| p[c]).min().unwrap();
+                            let hi = colors.iter().map(|p| p[c]).max().unwrap();
+                            got[c].saturating_add(2) < lo || got[c] > hi.saturating_add(2)
+                        });
+                        if off {
+                            outside.push((x, y));
+                        }
+                    }
+                }
+                assert!(checked * 2 > w * h / 4, "{checked} pixels checked");
+                assert!(
+                    outside.len() * 1000 <= checked,
+                    "{shading}, {samples}x: {} of {checked} pixels outside their neighbourhood, first {:?}",
+                    outside.len(),
+                    &outside[..outside.len().min(5)]
+                );
+            }
+        }
+    }
+}
+
+/// Which object each pixel of `scene` (one sample) shows: each object emits its own color,
+/// nothing is lit.
+fn object_ids(scene: &Scene) -> Vec<Option<usize>> {
+    let mut s = scene.clone();
+    s.image.samples = 1;
+    s.image.srgb = false;
+    s.image.background = glam::Vec3::ZERO;
+    s.lights.clear();
+    s.model.global_ambient = glam::Vec3::ZERO;
+    s.model.two_sided = false;
+    s.shading = specula::scene::ShadingMode::Flat;
+    for (i, o) in s.objects.iter_mut().enumerate() {
+        let code = glam::Vec3::new((i + 1) as f32 / 255.0, 0.0, 0.0);
+        for m in [&mut o.materials.front, &mut o.materials.back] {
+            m.emission = code;
+        }
+    }
+    let image = render(&s, &RenderOptions::default()).image.to_framebuffer();
+    let (w, h) = (s.image.width as usize, s.image.height as usize);
+    (0..w * h)
+        .map(|i| {
+            let [r, _, _] = image.pixel(i % w, i / w).unwrap();
+            (r > 0).then(|| usize::from(r) - 1)
+        })
+        .collect()
 }
 
 /// `explain` on an edge pixel lists every triangle or background share of its samples; the
@@ -201,7 +292,9 @@ fn explain_lists_the_shares_of_an_edge_pixel() {
             "{edges} {backgrounds} {triangles}"
         );
     }
-    let s = Scene::default_scene();
+    let mut s = Scene::default_scene();
+    assert_eq!(s.image.samples, 4, "the default scene is anti-aliased");
+    s.image.samples = 1;
     let prepared = prepare(&s, Kernel::Simd, &mut StageTimes::default());
     let e = explain_prepared(&s, &prepared, 480, 270, Kernel::Simd, (1.0, 1.5)).unwrap();
     assert!(e.shares.is_empty() && e.samples == 1);
