@@ -7,6 +7,7 @@
 //! ```sh
 //! cargo bench --bench pipeline              # everything
 //! cargo bench --bench pipeline -- frame/    # whole frames only
+//! cargo bench --bench pipeline -- multisample  # 1, 4, 8 and 16 samples per pixel
 //! ```
 
 use std::path::Path;
@@ -156,5 +157,39 @@ fn frame(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, vertex_clip, setup_bin, raster, shade_frame, frame);
+/// Multisampled frames: perf_100k at 1920x1080 on 2 threads with 1, 4, 8 and 16 samples per
+/// pixel, interleaved in one group, so that the ratios to one sample come from one run.
+fn multisample(c: &mut Criterion) {
+    let mut g = c.benchmark_group("multisample");
+    g.sample_size(10)
+        .measurement_time(Duration::from_secs(5))
+        .warm_up_time(Duration::from_secs(1));
+    let pool = pool(2);
+    for samples in [1, 4, 8, 16] {
+        let mut scene = load("perf_100k");
+        scene.image.samples = samples;
+        let mut renderer = Renderer::new();
+        g.bench_function(BenchmarkId::new("perf_100k/2_threads", samples), |b| {
+            b.iter(|| {
+                pool.install(|| {
+                    let frame = renderer.render(&scene, &RenderOptions::default());
+                    let shaded = frame.stats.pixels_shaded;
+                    renderer.recycle(frame);
+                    shaded
+                })
+            });
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(
+    benches,
+    vertex_clip,
+    setup_bin,
+    raster,
+    shade_frame,
+    frame,
+    multisample
+);
 criterion_main!(benches);

@@ -12,7 +12,8 @@
 //!   background) is then done: one comparison per sample plane more than one sample costs;
 //! - every other (pixel, triangle) pair of the row, queued and shaded 8 at a time, whatever
 //!   pixels they belong to ([`resolve_at`]). A row of small triangles has an edge in nearly
-//!   every segment, but only a few of its pixels hold a second triangle.
+//!   every segment, but only a few of its pixels hold a second triangle (docs/decisions.md,
+//!   D43).
 
 use glam::Vec3;
 

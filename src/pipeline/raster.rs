@@ -157,8 +157,9 @@ const PREFETCH_AHEAD: usize = 16;
 /// Rasterizes every triangle binned into this tile, chunk after chunk, in order, into each
 /// sample's plane: plane `s` tests the pixel centers against the triangles moved by the
 /// pattern's [`SamplePattern::shift`] of `s`, which is exactly sample `s`'s coverage and
-/// depth. One plane at a time, so that only its buffers are written while the tile's
-/// triangles are read once per sample.
+/// depth. One plane at a time, each over the moved triangle's own box, so that only its
+/// buffers are written while the tile's triangles are read once per sample: the row loops,
+/// not the preamble, are the cost (docs/decisions.md, D42).
 #[inline(always)]
 pub fn raster_tile(
     tile: &TileRectPx,
