@@ -29,7 +29,11 @@ fn explain_shows_what_the_pixel_shows_in_every_mode() {
                 assert_eq!(Some(e.rgb8), image.pixel(x, y), "{at}: explain's rgb8");
                 let Some(s) = &e.surface else { continue };
                 let srgb = scene.image.srgb;
+                // A multisampled edge pixel is the mean of its shares (the surface explained is
+                // the share of the most samples, its center possibly off its triangle).
+                let edge = e.shares.len() > 1;
                 let shown = match (mode, &s.gouraud) {
+                    _ if edge => e.mean_color().unwrap(),
                     (ShadingMode::Gouraud, Some(g)) => {
                         let sum: f32 = g.weights.iter().sum();
                         assert!((sum - 1.0).abs() < 1e-4, "{at}: weights {:?}", g.weights);
@@ -88,6 +92,17 @@ fn with_the_scalar_kernel_explain_is_exact() {
                 let Some(s) = &e.surface else { continue };
                 let at = format!("{} {mode:?} ({x}, {y})", path.display());
                 let srgb = scene.image.srgb;
+                if e.shares.len() > 1 {
+                    // A multisampled edge pixel: the mean of its shares, quantized once.
+                    let mean = quantize_rgb(e.mean_color().unwrap(), srgb);
+                    assert!(
+                        channel_diff(mean, e.rgb8) <= 1,
+                        "{at}: {mean:?} vs {:?}",
+                        e.rgb8
+                    );
+                    checked += 1;
+                    continue;
+                }
                 match &s.gouraud {
                     Some(g) => {
                         let d = channel_diff(quantize_rgb(g.color(), srgb), e.rgb8);
