@@ -11,7 +11,7 @@ cd "$(dirname "${BASH_SOURCE[0]}")"
 seconds=${1:-60}
 shift || true
 targets=("$@")
-((${#targets[@]})) || targets=(scene obj render)
+((${#targets[@]})) || targets=(scene obj render formula)
 
 command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked
 rustup toolchain list | grep -q '^nightly' || { echo "fuzz/run.sh: needs a nightly toolchain" >&2; exit 1; }
@@ -22,6 +22,14 @@ for t in "${targets[@]}"; do
     case "$t" in
         scene|render) seeds=(../examples/*.toml ../benches/scenes/perf_10k.toml) ;;
         obj) seeds=(../examples/models/*.obj ../tests/data/*.obj ../benches/scenes/*.obj) ;;
+        formula) seeds=()
+            # The named surfaces' kinds of formula, one per seed file.
+            i=0
+            for f in "x^2 + y^2 + z^2 - 1" "(abs(x)^4 + abs(z)^4)^1 + abs(y)^4 - 1" \
+                "sin(pi*x)*cos(pi*y) + sin(pi*y)*cos(pi*z)" "(2 + cos(u/2)*sin(v))*cos(u)" \
+                "pow(u, 2) - min(v, 1) + max(u, v) / sqrt(exp(ln(2)))" "cos(u" "x^^2"; do
+                printf '%s' "$f" > "$corpus/seed_formula_$i"; i=$((i + 1))
+            done ;;
         *) seeds=() ;;
     esac
     for f in "${seeds[@]}"; do

@@ -8,6 +8,7 @@
 pub mod file;
 pub mod camera;
 pub mod mesh;
+pub mod formula;
 mod types;
 pub mod animation;
 mod parse;

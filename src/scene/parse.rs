@@ -22,6 +22,7 @@ use toml::Spanned;
 use super::animation::{Animation, RawAnimation};
 use super::camera::{Camera, CameraError};
 use super::file::{MAX_SCENE_BYTES, read_regular};
+use super::formula::Surface;
 use super::mesh::generators::Generator;
 use super::mesh::obj::load_obj;
 use super::mesh::{Mesh, NormalsMode};
@@ -349,6 +350,7 @@ impl<'de> Deserialize<'de> for Scale {
 enum MeshSpec {
     File(String),
     Generated(Generator),
+    Formula(Box<Surface>),
 }
 
 impl<'de> Deserialize<'de> for MeshSpec {
@@ -359,14 +361,29 @@ impl<'de> Deserialize<'de> for MeshSpec {
             fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
                 f.write_str(
                     "a Wavefront OBJ path or a generator table such as { sphere = { radius = 1.0 } } \
-                     (generators: sphere, torus, plane, cube, cylinder)",
+                     (generators: sphere, torus, plane, cube, cylinder, parametric, implicit, \
+                     klein_bottle, mobius, torus_knot, superellipsoid, heart, gyroid)",
                 )
             }
             fn visit_str<E: de::Error>(self, s: &str) -> Result<MeshSpec, E> {
                 Ok(MeshSpec::File(s.to_string()))
             }
             fn visit_map<M: MapAccess<'de>>(self, mut map: M) -> Result<MeshSpec, M::Error> {
-                const GENERATORS: &[&str] = &["sphere", "torus", "plane", "cube", "cylinder"];
+                const GENERATORS: &[&str] = &[
+                    "sphere",
+                    "torus",
+                    "plane",
+                    "cube",
+                    "cylinder",
+                    "parametric",
+                    "implicit",
+                    "klein_bottle",
+                    "mobius",
+                    "torus_knot",
+                    "superellipsoid",
+                    "heart",
+                    "gyroid",
+                ];
                 let Some(key) = map.next_key::<String>()? else {
                     return Err(de::Error::custom(
                         "an empty mesh table: expected one generator, such as { sphere = { radius = 1.0 } }",
@@ -378,15 +395,28 @@ impl<'de> Deserialize<'de> for MeshSpec {
                     "plane" => Generator::Plane(map.next_value()?),
                     "cube" => Generator::Cube(map.next_value()?),
                     "cylinder" => Generator::Cylinder(map.next_value()?),
-                    other => return Err(de::Error::unknown_variant(other, GENERATORS)),
+                    other => match Surface::from_map(other, &mut map)? {
+                        Some(surface) => {
+                            return finish(map, &key, MeshSpec::Formula(Box::new(surface)));
+                        }
+                        None => return Err(de::Error::unknown_variant(other, GENERATORS)),
+                    },
                 };
-                if let Some(extra) = map.next_key::<String>()? {
-                    return Err(de::Error::custom(format!(
-                        "a mesh table holds exactly one generator, but `{key}` is followed by `{extra}`"
-                    )));
-                }
-                Ok(MeshSpec::Generated(generator))
+                finish(map, &key, MeshSpec::Generated(generator))
             }
+        }
+        /// The mesh table after its one key: nothing may follow.
+        fn finish<'de, M: MapAccess<'de>>(
+            mut map: M,
+            key: &str,
+            spec: MeshSpec,
+        ) -> Result<MeshSpec, M::Error> {
+            if let Some(extra) = map.next_key::<String>()? {
+                return Err(de::Error::custom(format!(
+                    "a mesh table holds exactly one generator, but `{key}` is followed by `{extra}`"
+                )));
+            }
+            Ok(spec)
         }
         d.deserialize_any(V)
     }
@@ -855,6 +885,7 @@ impl RawMaterial {
 enum MeshKey {
     File(PathBuf),
     Generated(Generator),
+    Formula(Box<Surface>),
 }
 
 impl RawObject {
@@ -902,11 +933,15 @@ impl RawObject {
                 let path = base.join(&rel);
                 (MeshKey::File(path.clone()), path.display().to_string())
             }
-            MeshSpec::Generated(g) => {
+            spec => {
                 // The generator as written in the file, on one line.
                 let text = src.text.get(mesh_span.clone()).unwrap_or("generated mesh");
                 let name = text.split_whitespace().collect::<Vec<_>>().join(" ");
-                (MeshKey::Generated(g), name)
+                match spec {
+                    MeshSpec::Formula(s) => (MeshKey::Formula(s), name),
+                    MeshSpec::Generated(g) => (MeshKey::Generated(g), name),
+                    MeshSpec::File(_) => unreachable!("matched above"),
+                }
             }
         };
         let solid = matches!(&key, MeshKey::Generated(g) if g.encloses_volume());
@@ -926,6 +961,13 @@ impl RawObject {
                     }
                 })?,
                 MeshKey::Generated(g) => g.build(normals),
+                MeshKey::Formula(s) => s.build(normals).map_err(|e| {
+                    src.invalid(
+                        &mesh_span,
+                        &format!("{mesh_key_name}.{}.{}", s.key, e.key),
+                        e.message,
+                    )
+                })?,
             };
             let mesh = Arc::new(mesh);
             cache.push((cache_key, Arc::clone(&mesh)));

@@ -29,6 +29,7 @@ use crate::model::lighting::{Facing, LightSource, Shading};
 use crate::model::vectors::{angle_between, refract};
 use crate::pipeline::render::{Prepared, StageTimes, prepare};
 use crate::pipeline::shade::Kernel;
+use crate::scene::mesh::NormalOrigin;
 use crate::scene::{Scene, ShadingMode};
 
 /// Why a pixel cannot be explained.
@@ -117,6 +118,78 @@ pub struct SurfaceTerms {
     pub t: Vec<Option<Vec3>>,
     /// Gouraud shading: what the pixel interpolates.
     pub gouraud: Option<GouraudTerms>,
+    /// A formula surface (and not flat shading): where each vertex normal came from.
+    pub normal_origin: Option<[VertexNormal; 3]>,
+}
+
+/// One vertex normal of a formula surface and where it came from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VertexNormal {
+    /// The unit world normal of the vertex.
+    pub n: Vec3,
+    /// Its perspective-correct weight at the pixel center.
+    pub weight: f32,
+    /// How the mesh found it.
+    pub origin: VertexOrigin,
+}
+
+/// How a formula surface's vertex normal was found.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum VertexOrigin {
+    /// `du x dv / |du x dv|` at `(u, v)`, or at a pole the limit from the neighbouring grid
+    /// points.
+    Parametric {
+        /// The vertex's parameters.
+        uv: [f32; 2],
+        /// Whether `du x dv` vanishes there.
+        pole: bool,
+    },
+    /// `grad f / |grad f|` at the object-space point `p` where `f = f`, or (singular) the mean
+    /// of the adjacent faces' normals.
+    Implicit {
+        /// The vertex, in object space.
+        p: Vec3,
+        /// `f(p)` after refinement.
+        f: f32,
+        /// Whether the gradient vanishes there.
+        singular: bool,
+    },
+}
+
+/// The vertex normals of the hit triangle of a formula mesh, with their origins; `None` for
+/// other meshes.
+fn normal_origin(
+    scene: &Scene,
+    prepared: &Prepared,
+    object: usize,
+    triangle: usize,
+    vertices: [usize; 3],
+    weights: [f32; 3],
+) -> Option<[VertexNormal; 3]> {
+    let mesh = &scene.objects[object].mesh;
+    let origin = mesh.origin.as_deref()?;
+    let local = *mesh.triangles.get(triangle)?;
+    let mut out = [None; 3];
+    for k in 0..3 {
+        let i = local[k] as usize;
+        let origin = match origin {
+            NormalOrigin::Parametric { uv, pole } => VertexOrigin::Parametric {
+                uv: *uv.get(i)?,
+                pole: *pole.get(i)?,
+            },
+            NormalOrigin::Implicit { f, singular } => VertexOrigin::Implicit {
+                p: *mesh.positions.get(i)?,
+                f: *f.get(i)?,
+                singular: *singular.get(i)?,
+            },
+        };
+        out[k] = Some(VertexNormal {
+            n: *prepared.vertices.normal.get(vertices[k])?,
+            weight: weights[k],
+            origin,
+        });
+    }
+    Some(out.map(|v| v.expect("all three set")))
 }
 
 /// What a Gouraud-shaded pixel is: the lit colors of its triangle's vertices and its weights.
@@ -219,6 +292,17 @@ pub fn explain_prepared(
         .iter()
         .map(|l| refract(shading.n, l.l, eta.0, eta.1))
         .collect();
+    let normal_origin = match scene.shading {
+        ShadingMode::Flat => None,
+        ShadingMode::Phong | ShadingMode::Gouraud => normal_origin(
+            scene,
+            prepared,
+            hit.object,
+            hit.triangle,
+            hit.vertices,
+            hit.weights,
+        ),
+    };
     Ok(Explanation {
         pixel: (x, y),
         rgb8: probe.rgb8,
@@ -236,6 +320,7 @@ pub fn explain_prepared(
             t,
             shading,
             gouraud,
+            normal_origin,
         }),
     })
 }
@@ -327,6 +412,46 @@ impl Explanation {
             ""
         };
         let _ = writeln!(o, "n = {}{flipped}", v3(sh.n));
+        if let Some(vertices) = &s.normal_origin {
+            let _ = writeln!(
+                o,
+                "  from the surface's formula: its vertex normals n_i, interpolated with the weights w_i and normalized"
+            );
+            for (i, v) in vertices.iter().enumerate() {
+                let why = match v.origin {
+                    VertexOrigin::Parametric { uv, pole: false } => format!(
+                        "du x dv / |du x dv| at (u, v) = ({:.4}, {:.4})",
+                        uv[0], uv[1]
+                    ),
+                    VertexOrigin::Parametric { uv, pole: true } => format!(
+                        "the limit of du x dv from the neighbouring grid points at the pole (u, v) = ({:.4}, {:.4})",
+                        uv[0], uv[1]
+                    ),
+                    VertexOrigin::Implicit {
+                        p,
+                        f,
+                        singular: false,
+                    } => format!(
+                        "grad f / |grad f| at p = {} (object space), f(p) = {f:.4}",
+                        v3(p)
+                    ),
+                    VertexOrigin::Implicit {
+                        p,
+                        f,
+                        singular: true,
+                    } => format!(
+                        "the mean of the adjacent faces' normals (grad f = 0) at p = {} (object space), f(p) = {f:.4}",
+                        v3(p)
+                    ),
+                };
+                let _ = writeln!(
+                    o,
+                    "  vertex {i}: n{i} = {why}; world n{i} = {}, w{i} = {:.5}",
+                    v3(v.n),
+                    v.weight
+                );
+            }
+        }
         let _ = writeln!(
             o,
             "v = {} ({})",
@@ -547,6 +672,27 @@ impl Explanation {
             "samples": self.samples,
             "shares": self.shares_json(),
         });
+        if let Some(vertices) = &s.normal_origin {
+            let list: Vec<Value> = vertices
+                .iter()
+                .map(|v| {
+                    let mut item = json!({ "n": j3(v.n), "weight": v.weight });
+                    match v.origin {
+                        VertexOrigin::Parametric { uv, pole } => {
+                            item["rule"] = json!(if pole { "pole_limit" } else { "du_cross_dv" });
+                            item["uv"] = json!(uv);
+                        }
+                        VertexOrigin::Implicit { p, f, singular } => {
+                            item["rule"] = json!(if singular { "face_mean" } else { "gradient" });
+                            item["p"] = j3(p);
+                            item["f"] = json!(f);
+                        }
+                    }
+                    item
+                })
+                .collect();
+            value["normal_origin"] = json!({ "vertices": list });
+        }
         if let Some(g) = &s.gouraud {
             value["gouraud"] = json!({
                 "vertex_colors": g.vertex_colors.map(j3),

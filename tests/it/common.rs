@@ -149,3 +149,15 @@ pub fn example_scenes() -> Vec<std::path::PathBuf> {
     v.sort();
     v
 }
+
+/// The volume a mesh's triangles enclose, signed: positive when they wind counter-clockwise
+/// seen from outside.
+pub fn signed_volume(mesh: &specula::mesh::Mesh) -> f64 {
+    mesh.triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| mesh.positions[i as usize].as_dvec3());
+            a.dot(b.cross(c)) / 6.0
+        })
+        .sum()
+}

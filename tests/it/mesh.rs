@@ -11,6 +11,8 @@ use specula::mesh::triangulate::triangulate;
 use specula::mesh::{Mesh, NormalsMode};
 use specula::normals::{polygon_normal, triangle_normal};
 
+use crate::common::signed_volume;
+
 const MODES: [NormalsMode; 3] = [NormalsMode::Auto, NormalsMode::Smooth, NormalsMode::Flat];
 
 fn data(name: &str) -> PathBuf {
@@ -603,18 +605,6 @@ fn open_edges(mesh: &Mesh) -> Vec<(usize, usize)> {
         .collect();
     open.sort_unstable();
     open
-}
-
-/// The volume the triangles enclose, signed: positive when they wind counter-clockwise seen
-/// from outside.
-fn signed_volume(mesh: &Mesh) -> f64 {
-    mesh.triangles
-        .iter()
-        .map(|t| {
-            let [a, b, c] = t.map(|i| mesh.positions[i as usize].as_dvec3());
-            a.dot(b.cross(c)) / 6.0
-        })
-        .sum()
 }
 
 /// `Generator::encloses_volume` (which lets the renderer skip a solid's inner faces) is true

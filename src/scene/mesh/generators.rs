@@ -778,6 +778,7 @@ fn grid(columns: u32, rows: u32, at: impl Fn(u32, u32) -> (DVec3, DVec3)) -> Mes
         positions: Vec::with_capacity(count),
         normals: Vec::with_capacity(count),
         triangles: Vec::new(),
+        origin: None,
     };
     for i in 0..=rows {
         for j in 0..=columns {

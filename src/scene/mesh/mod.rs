@@ -23,6 +23,8 @@ pub mod triangulate;
 pub mod obj;
 pub mod generators;
 
+use std::sync::Arc;
+
 use glam::Vec3;
 
 use crate::model::normals::triangle_normal;
@@ -60,6 +62,33 @@ pub struct Mesh {
     /// Triangles as indices into `positions` / `normals`, counter-clockwise seen from the
     /// front (outside) side.
     pub triangles: Vec<[u32; 3]>,
+    /// Where the vertex normals came from, for meshes made from formulas
+    /// ([`crate::scene::formula`]); `None` for every other mesh, which costs one pointer.
+    pub origin: Option<Arc<NormalOrigin>>,
+}
+
+/// How each vertex normal of a formula mesh was found (what `specula explain` reports). One
+/// entry per vertex, indexed like [`Mesh::positions`].
+#[derive(Clone, Debug, PartialEq)]
+pub enum NormalOrigin {
+    /// A parametric surface `phi(u, v)`: vertex `k` is `phi(uv[k])` and its normal is
+    /// `du x dv / |du x dv|` there, or, where `pole[k]`, the limit from the neighbouring grid
+    /// points (`du x dv` vanishes there).
+    Parametric {
+        /// The parameters `(u, v)` of each vertex (of its first copy, for a welded one).
+        uv: Vec<[f32; 2]>,
+        /// Whether the vertex is a pole.
+        pole: Vec<bool>,
+    },
+    /// An implicit surface `f(x, y, z) = 0`: vertex `k` lies where `f = f[k]` (the residual
+    /// after refinement) and its normal is `grad f / |grad f|` there, or, where `singular[k]`
+    /// (the gradient vanishes), the mean of the adjacent faces' normals.
+    Implicit {
+        /// The value of `f` at each vertex.
+        f: Vec<f32>,
+        /// Whether the gradient vanishes there.
+        singular: Vec<bool>,
+    },
 }
 
 /// The scene key `normals`: which normals a mesh's vertices carry.
@@ -109,6 +138,7 @@ impl Mesh {
     ///     positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z],
     ///     normals: vec![Vec3::Z; 4],
     ///     triangles: vec![[0, 1, 2], [0, 3, 1]],
+    ///     origin: None,
     /// };
     /// let flat = mesh.flatten();
     /// assert_eq!(flat.triangles, vec![[0, 1, 2], [3, 4, 5]]);
@@ -120,6 +150,7 @@ impl Mesh {
             positions: Vec::with_capacity(3 * self.triangles.len()),
             normals: Vec::with_capacity(3 * self.triangles.len()),
             triangles: Vec::with_capacity(self.triangles.len()),
+            origin: None,
         };
         for tri in &self.triangles {
             let Some(p) = corners(&self.positions, tri) else {
@@ -210,6 +241,7 @@ mod tests {
             positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.0)],
             normals: vec![Vec3::Z; 4],
             triangles: vec![[0, 1, 2], [1, 3, 2]],
+            origin: None,
         }
     }
 
@@ -238,6 +270,7 @@ mod tests {
             positions: vec![Vec3::ZERO, Vec3::X, Vec3::X * 2.0],
             normals: vec![Vec3::X, Vec3::Y, Vec3::Y],
             triangles: vec![[0, 1, 2]],
+            origin: None,
         };
         let flat = mesh.flatten();
         let expected = Vec3::new(1.0, 2.0, 0.0).normalize();
