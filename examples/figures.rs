@@ -8,7 +8,9 @@
 //! - `overlay.png`: `examples/overlay.toml`, with its vector overlays, at 4 samples per
 //!   pixel (`--samples 4`), as every picture of a render here;
 //! - `diagram.png` / `diagram.svg`: the textbook figure with the relations filled in;
-//! - `diagram_tir.png`: the same from inside glass, past the critical angle.
+//! - `diagram_tir.png`: the same from inside glass, past the critical angle;
+//! - the gallery of formula surfaces: each `examples/NAME.toml` of [`GALLERY`] at 200x150, 4
+//!   samples per pixel (`NAME.png`).
 
 use std::path::Path;
 
@@ -28,6 +30,16 @@ fn save_pixmap(pixmap: &tiny_skia::Pixmap, path: &Path) -> Result<(), Box<dyn st
     image.write_png(path)?;
     Ok(())
 }
+
+/// The named formula surfaces of the README's gallery, each an example scene.
+const GALLERY: [&str; 6] = [
+    "klein_bottle",
+    "mobius",
+    "torus_knot",
+    "superellipsoid",
+    "heart",
+    "gyroid",
+];
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/images");
@@ -63,6 +75,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 o.p
             );
         }
+    }
+
+    // The gallery, as `specula render examples/NAME.toml --width 200 --height 150 --samples 4`.
+    for name in GALLERY {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("examples/{name}.toml"));
+        let mut scene = Scene::load(&path)?;
+        scene.set_size(Some(200), Some(150))?;
+        scene.image.samples = 4;
+        let frame = render(&scene, &RenderOptions::default());
+        frame
+            .image
+            .to_framebuffer()
+            .write_png(&out.join(format!("{name}.png")))?;
     }
 
     // The textbook figure, as `specula diagram -o diagram.png --equations --svg diagram.svg`.
