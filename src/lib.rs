@@ -52,7 +52,8 @@
 //!   detection, and every `unsafe` block.
 //! - **The pipeline** (`src/pipeline/`), in frame order: fixed-point coordinates and the
 //!   tile grid, then vertex -> clip -> setup (and binning) -> raster -> resolve -> shade ->
-//!   framebuffer, driven by [`render`].
+//!   framebuffer, driven by [`render`]; [`crop`] renders a window of the image alone and
+//!   merges windows back (render farms).
 //! - **Teaching** (`src/teach/`): [`explain`] (every term at one pixel), [`overlay`] (the
 //!   vectors drawn on a render) and [`diagram`] (the textbook figure), drawn with the
 //!   figure primitives and the embedded font.
@@ -94,7 +95,7 @@ mod teach;
 pub mod output;
 
 pub use model::{color, lighting, normals, vectors};
-pub use pipeline::{framebuffer, render};
+pub use pipeline::{crop, framebuffer, render};
 pub use scene::mesh;
 pub use teach::{diagram, explain, overlay};
 #[doc(hidden)]

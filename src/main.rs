@@ -1,4 +1,4 @@
-//! The `specula` command line: `render`, `explain` and `diagram`.
+//! The `specula` command line: `render`, `merge`, `explain` and `diagram`.
 //!
 //! `render` draws one frame of a scene, a range of frames (`--frame A..B`, one job of a farm)
 //! or every frame (`--animation`): to PNG files named by a `#` pattern, or to one animated
@@ -19,6 +19,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use clap::{Parser, Subcommand, ValueEnum};
+use specula::crop::{CropWindow, encode_png_with_record, merge, parse_corners, read_tile};
 use specula::diagram::{DiagramError, DiagramSpec, render_png, render_svg};
 use specula::explain::explain;
 use specula::framebuffer::{Framebuffer, write_atomically};
@@ -50,6 +51,8 @@ enum Command {
     /// Render a scene file (or the embedded default scene) to a PNG; an animation's frames
     /// to numbered PNGs or an animated GIF.
     Render(RenderArgs),
+    /// Assemble the windows of `render --crop` into the full image.
+    Merge(MergeArgs),
     /// Explain the shading of one pixel: every vector and term of the equation.
     Explain(ExplainArgs),
     /// Draw the textbook figure of n, l, v, r, h and t at a surface point.
@@ -85,6 +88,16 @@ struct ExplainArgs {
     /// The frame of an animated scene whose pixel is explained.
     #[arg(long, value_name = "N", default_value_t = 0)]
     frame: u32,
+}
+
+#[derive(clap::Args)]
+struct MergeArgs {
+    /// PNGs written by `specula render --crop`, covering the image without overlaps.
+    #[arg(required = true, value_name = "TILES")]
+    tiles: Vec<PathBuf>,
+    /// Output PNG (`-` for standard output).
+    #[arg(short, long, value_name = "FULL.png")]
+    output: PathBuf,
 }
 
 #[derive(clap::Args)]
@@ -214,6 +227,14 @@ struct RenderArgs {
     /// skipped while a solid lies beyond the near plane (counted as "hidden").
     #[arg(long)]
     draw_hidden_faces: bool,
+    /// Render only the window X0,Y0,X1,Y1 of the image (X1, Y1 exclusive), pixel for pixel
+    /// as in the full render, and record it in the PNG for `specula merge`.
+    #[arg(long, value_name = "X0,Y0,X1,Y1", value_parser = parse_crop, allow_hyphen_values = true)]
+    crop: Option<[usize; 4]>,
+}
+
+fn parse_crop(s: &str) -> Result<[usize; 4], String> {
+    parse_corners(s).map_err(|e| e.to_string())
 }
 
 /// A failure and its exit code.
@@ -259,6 +280,7 @@ fn main() -> ExitCode {
     let quiet = cli.quiet;
     let result = match cli.command {
         Command::Render(args) => run_render(&args, quiet),
+        Command::Merge(args) => run_merge(&args),
         Command::Explain(args) => run_explain(&args),
         Command::Diagram(args) => run_diagram(&args),
     };
@@ -397,6 +419,7 @@ fn run_render(args: &RenderArgs, quiet: bool) -> Result<(), Failure> {
         load_animation(args.scene.as_deref(), args.width, args.height, args.samples)?;
     animation.scene_mut().skip_hidden_faces = !args.draw_hidden_faces;
     let (first, last) = frames_to_render(args, &animation)?;
+    let window = crop_window(args, &animation)?;
     if last > first && !gif && (is_stdout(&args.output) || !has_frame_pattern(&args.output)) {
         let asked = if args.animation {
             "--animation".to_string()
@@ -417,6 +440,7 @@ fn run_render(args: &RenderArgs, quiet: bool) -> Result<(), Failure> {
         threads: pool.current_num_threads(),
         json: args.json,
         quiet,
+        window,
     };
     // The frames still to render; a GIF is one file, kept or rendered whole.
     let exists =
@@ -443,7 +467,8 @@ fn run_render(args: &RenderArgs, quiet: bool) -> Result<(), Failure> {
     let show_progress = std::io::stderr().is_terminal() && !quiet;
     std::thread::scope(|s| {
         if show_progress {
-            let per_frame = tile_count(animation.scene()) * (1 + job.timed as usize);
+            let per_frame =
+                tile_count(animation.scene(), window.as_ref()) * (1 + job.timed as usize);
             let (done, fin) = (&tiles_done, &finished);
             let total = per_frame * todo.len();
             s.spawn(move || progress_bar(done, fin, total));
@@ -456,7 +481,7 @@ fn run_render(args: &RenderArgs, quiet: bool) -> Result<(), Failure> {
                 for &f in &todo {
                     let out = output_of(args, f);
                     let (image, line) = job.render(&mut renderer, f, &out, &tiles_done)?;
-                    write_output(&out, |w| image.encode_png(w))?;
+                    write_output(&out, |w| encode_frame(&image, window.as_ref(), w))?;
                     job.print(line.as_deref());
                 }
                 Ok(())
@@ -504,6 +529,24 @@ fn write_gif(
         Some(f) => Err(f),
         None => written.map_err(Failure::output),
     }
+}
+
+/// The `--crop` window of the scene's image, if one was asked for (PNG output only: a GIF
+/// has no place for the record that `merge` reads).
+fn crop_window(args: &RenderArgs, animation: &Animation) -> Result<Option<CropWindow>, Failure> {
+    let Some(corners) = args.crop else {
+        return Ok(None);
+    };
+    if is_gif(&args.output) {
+        return Err(Failure::input(format!(
+            "--crop writes windows as PNGs for `specula merge`, but -o {} is a GIF; expected a .png output",
+            args.output.display()
+        )));
+    }
+    let image = &animation.scene().image;
+    CropWindow::new(corners, image.width as usize, image.height as usize)
+        .map(Some)
+        .map_err(|e| Failure::input(format!("--crop {e}")))
 }
 
 /// `--repeat N`, or the deprecated `--frames N` with a note on stderr.
@@ -590,6 +633,8 @@ struct FrameJob<'a> {
     threads: usize,
     json: bool,
     quiet: bool,
+    /// `--crop`: the window rendered, in place of the whole image.
+    window: Option<CropWindow>,
 }
 
 impl FrameJob<'_> {
@@ -608,6 +653,7 @@ impl FrameJob<'_> {
             isa: Isa::Detect,
             count_coverage: false,
             progress: Some(progress),
+            window: self.window,
         };
         let mut frame = renderer.render(&scene, &options);
         let mut times: Vec<StageTimes> = Vec::new();
@@ -616,25 +662,16 @@ impl FrameJob<'_> {
             frame = renderer.render(&scene, &options);
             times.push(frame.stats.times);
         }
-        let mut image = frame.image.to_framebuffer();
-        if !scene.overlays.is_empty() {
-            let prepared = prepare(&scene, self.kernel, &mut StageTimes::default());
-            draw_overlays(&scene, &prepared, self.kernel, &mut image)
-                .map_err(|e| Failure::input(format!("{}: {e}", scene.name)))?;
-        }
+        let image = frame_image(&scene, &frame, self.kernel, self.window.as_ref())?;
         let shown = self.animation.is_animated().then_some(f);
         let line = if self.json {
-            Some(json_line(
-                &scene,
-                &frame,
-                &times,
-                self.threads,
-                self.kernel,
-                f,
-                out,
-            ))
+            Some(json_line(&scene, &frame, &times, self, f, out))
         } else if !self.quiet {
-            Some(summary(&scene, &frame, &times, out, self.threads, shown))
+            let line = summary(&scene, &frame, &times, out, self.threads, shown);
+            Some(match &self.window {
+                Some(w) => format!("{line} (window {})", w.record()),
+                None => line,
+            })
         } else {
             None
         };
@@ -691,6 +728,7 @@ impl FrameJob<'_> {
                     "scene": name,
                     "frame": f,
                     "output": out.display().to_string(),
+                    "crop": self.window.as_ref().map(CropWindow::corners),
                     "skipped": true,
                 });
                 json_out(&value.to_string());
@@ -707,6 +745,59 @@ impl FrameJob<'_> {
             );
         }
     }
+}
+
+/// The image a frame writes: the render with its overlays, cut to the window if there is
+/// one. Overlays are drawn in full-image coordinates on the full canvas (background outside
+/// the window's tiles) before the window is cut out: a window's pixels are the full
+/// render's, overlays clipped to the window.
+fn frame_image(
+    scene: &Scene,
+    frame: &Frame,
+    kernel: Kernel,
+    window: Option<&CropWindow>,
+) -> Result<Framebuffer, Failure> {
+    let image = if let Some(w) = window
+        && scene.overlays.is_empty()
+    {
+        w.cut_tiled(&frame.image)
+    } else {
+        let mut image = frame.image.to_framebuffer();
+        if !scene.overlays.is_empty() {
+            let prepared = prepare(scene, kernel, &mut StageTimes::default());
+            draw_overlays(scene, &prepared, kernel, &mut image)
+                .map_err(|e| Failure::input(format!("{}: {e}", scene.name)))?;
+        }
+        match window {
+            Some(w) => w.cut(&image),
+            None => Some(image),
+        }
+    };
+    image.ok_or_else(|| Failure::output("internal error: the window does not fit the frame"))
+}
+
+/// Encodes a frame's image as PNG, with the window's record if it is one.
+fn encode_frame(
+    image: &Framebuffer,
+    window: Option<&CropWindow>,
+    out: &mut dyn Write,
+) -> Result<(), image::ImageError> {
+    match window {
+        Some(w) => encode_png_with_record(image, w, out),
+        None => image.encode_png(out),
+    }
+}
+
+fn run_merge(args: &MergeArgs) -> Result<(), Failure> {
+    check_output_path(&args.output, "png")?;
+    let tiles = args
+        .tiles
+        .iter()
+        .map(|p| read_tile(p))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(Failure::input)?;
+    let image = merge(&tiles).map_err(Failure::input)?;
+    write_output(&args.output, |w| image.encode_png(w))
 }
 
 fn kernel_of(k: KernelArg) -> Kernel {
@@ -968,11 +1059,11 @@ fn json_line(
     scene: &Scene,
     frame: &Frame,
     times: &[StageTimes],
-    threads: usize,
-    kernel: Kernel,
+    job: &FrameJob,
     frame_number: u32,
     out: &Path,
 ) -> String {
+    let (threads, kernel, window) = (job.threads, job.kernel, job.window.as_ref());
     let stage = |f: fn(&StageTimes) -> Duration| stage_median(times, f);
     let value = serde_json::json!({
         "renderer": "specula",
@@ -981,6 +1072,7 @@ fn json_line(
         "output": out.display().to_string(),
         "width": frame.image.grid().width,
         "height": frame.image.grid().height,
+        "crop": window.map(CropWindow::corners),
         "triangles": scene.triangle_count(),
         "triangles_drawn": frame.stats.setup.drawn,
         "triangles_hidden": frame.stats.setup.hidden,

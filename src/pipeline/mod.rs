@@ -12,6 +12,7 @@
 //! - [`shade`]: the lighting equation on 8 or 16 lanes;
 //! - [`multisample`]: a multisampled pixel's color, the mean of its samples' triangles;
 //! - [`framebuffer`]: the tiles as 8-bit RGB rows, and PNG output;
+//! - [`crop`]: windows of the image rendered alone (render farms), and their merge;
 //! - [`render`]: the frame that runs these stages over the tiles in parallel.
 
 pub mod fixed;
@@ -26,4 +27,5 @@ pub mod resolve;
 pub mod shade;
 pub mod multisample;
 pub mod framebuffer;
+pub mod crop;
 pub mod render;

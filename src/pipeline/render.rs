@@ -21,6 +21,7 @@ use rayon::prelude::*;
 
 use crate::model::color::{pack, quantize_rgb, unpack};
 use crate::model::lighting::Facing;
+use crate::pipeline::crop::CropWindow;
 use crate::pipeline::fixed::MAX_COORD;
 use crate::pipeline::framebuffer::TiledImage;
 use crate::pipeline::multisample::{Resolve, RowScratch};
@@ -58,6 +59,10 @@ pub struct RenderOptions<'a> {
     pub count_coverage: bool,
     /// Incremented once per finished tile, for progress display.
     pub progress: Option<&'a AtomicUsize>,
+    /// Render only the tiles that this window of the image meets (`None`: every tile). The
+    /// tiles rendered are exactly as in the full frame; the others are left as background.
+    /// [`CropWindow::cut_tiled`] copies the window out.
+    pub window: Option<CropWindow>,
 }
 
 /// Time spent per stage. `vertex`, `setup` and `compose` are wall-clock; `raster` and
@@ -88,7 +93,7 @@ pub struct RenderStats {
     pub setup: SetupStats,
     /// Pixels that were shaded (covered by some triangle; each shaded once).
     pub pixels_shaded: u64,
-    /// Tiles in the frame.
+    /// Tiles rendered (all of the frame's, or those a window meets).
     pub tiles: usize,
     /// Stage times.
     pub times: StageTimes,
@@ -988,10 +993,14 @@ fn coverage_of(buffers: &TileSamples) -> Option<Vec<u16>> {
     )
 }
 
-/// How many tiles a frame of `scene` renders (what [`RenderOptions::progress`] counts to).
+/// How many tiles a frame of `scene` renders, in full or of a window (what
+/// [`RenderOptions::progress`] counts to).
 #[must_use]
-pub fn tile_count(scene: &Scene) -> usize {
-    TileGrid::new(scene.image.width as usize, scene.image.height as usize).len()
+pub fn tile_count(scene: &Scene, window: Option<&CropWindow>) -> usize {
+    let grid = TileGrid::new(scene.image.width as usize, scene.image.height as usize);
+    (0..grid.len())
+        .filter(|&t| window.is_none_or(|w| w.meets(grid.rect(t))))
+        .count()
 }
 
 /// Renders one frame of `scene` (see [`Renderer`] to render many, reusing memory).
@@ -1066,11 +1075,20 @@ fn render_tiles(
     // rayon's first split gives the two threads, each of which runs its half from the front
     // (thieves take from the back). The order changes only who renders a tile, never its
     // pixels.
+    // A window's tiles only: the others are background (never a recycled frame's pixels).
     let mut order: Vec<(usize, &mut [u32])> = image
         .data_mut()
         .chunks_exact_mut(TILE_PIXELS)
         .enumerate()
+        .filter_map(|(t, rgb)| {
+            if options.window.is_none_or(|w| w.meets(grid.rect(t))) {
+                return Some((t, rgb));
+            }
+            rgb.fill(prepared.background);
+            None
+        })
         .collect();
+    let rendered = order.len();
     order.sort_by_key(|&(t, _)| std::cmp::Reverse(prepared.tile_work(t)));
     let (mut front, mut back) = (Vec::new(), Vec::new());
     for (k, tile) in order.into_iter().enumerate() {
@@ -1156,7 +1174,7 @@ fn render_tiles(
         stats: RenderStats {
             setup,
             pixels_shaded,
-            tiles: grid.len(),
+            tiles: rendered,
             times,
         },
         coverage,

@@ -9,6 +9,7 @@ mod core_props;
 mod diagram;
 mod explain;
 mod faces;
+mod farm;
 mod formula;
 mod hardening;
 mod hidden_faces;
