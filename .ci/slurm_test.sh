@@ -17,8 +17,9 @@
 # SLURM_TEST_KEEP=1 keeps the temporary folder (logs, images) for a look afterwards.
 # SLURM_TEST_BENCH=1 then also measures frames per minute of a 120-frame 1920x1080
 # animation (examples/turntable.toml made 120 frames long): the array job on this one-node
-# cluster (one task per CPU, one thread each) against a plain shell loop over --frame (one
-# process at a time, a thread per CPU). For BENCHMARKS.md; not part of CI.
+# cluster (one task per CPU, one thread each; one frame a task, and 10-frame chunks with
+# FRAMES_PER_TASK=10) against a plain shell loop over --frame (one process at a time, a
+# thread per CPU). For BENCHMARKS.md; not part of CI.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 root=$(pwd)
@@ -243,6 +244,14 @@ if [[ ${SLURM_TEST_BENCH:-0} == 1 ]]; then
         "$work/turntable120.toml" "$work/bench_slurm/frame_####.png" "${hd[@]}")
     wait_job "$job" 1800
     slurm_s=$(python3 -c "print(round($EPOCHREALTIME - $start, 1))")
+    mkdir -p "$work/bench_chunks"
+    start=$EPOCHREALTIME
+    job=$(FRAMES_PER_TASK=10 submit --array=0-11 --output="$work/logs/chunks-%a.log" \
+        "$root/deploy/slurm/render-array.sbatch" "$work/turntable120.toml" \
+        "$work/bench_chunks/frame_####.png" "${hd[@]}")
+    wait_job "$job" 1800
+    chunks_s=$(python3 -c "print(round($EPOCHREALTIME - $start, 1))")
+    [[ $(find "$work/bench_chunks" -name 'frame_*.png' | wc -l) -eq 120 ]] || fail "bench: chunks did not write 120 frames"
     start=$EPOCHREALTIME
     for f in $(seq 0 119); do
         "$specula" render "$work/turntable120.toml" --frame "$f" -o "$work/bench_loop/frame_####.png" "${hd[@]}" --quiet
@@ -251,6 +260,7 @@ if [[ ${SLURM_TEST_BENCH:-0} == 1 ]]; then
     for f in 0 59 119; do
         n=$(printf %04d "$f")
         same_pixels "$work/bench_slurm/frame_$n.png" "$work/bench_loop/frame_$n.png"
+        same_pixels "$work/bench_chunks/frame_$n.png" "$work/bench_loop/frame_$n.png"
     done
-    say "bench: 120 frames 1920x1080: slurm array $slurm_s s ($(python3 -c "print(round(7200 / $slurm_s, 1))") frames/min), shell loop $loop_s s ($(python3 -c "print(round(7200 / $loop_s, 1))") frames/min)"
+    say "bench: 120 frames 1920x1080: slurm array $slurm_s s ($(python3 -c "print(round(7200 / $slurm_s, 1))") frames/min), 10-frame chunks $chunks_s s ($(python3 -c "print(round(7200 / $chunks_s, 1))") frames/min), shell loop $loop_s s ($(python3 -c "print(round(7200 / $loop_s, 1))") frames/min)"
 fi

@@ -10,6 +10,11 @@
 # Frames are written atomically and existing ones are left alone (--skip-existing), so
 # resubmitting the same array after a failure, a preemption or an scancel renders only the
 # frames that are missing.
+#
+# FRAMES_PER_TASK=K (in the environment of sbatch) makes task N render the chunk of frames
+# N*K .. N*K+K-1 in one process (--frame A..B), for frames so quick that starting a task
+# costs more than rendering: `FRAMES_PER_TASK=10 sbatch --array=0-11 ...` for 120 frames.
+# K must divide the frame count: a chunk past the scene's last frame is an error.
 #SBATCH --job-name=specula-frames
 #SBATCH --output=specula-frames-%A_%a.log
 set -euo pipefail
@@ -21,7 +26,9 @@ fi
 scene=$1
 out=$2
 shift 2
-frame=${SLURM_ARRAY_TASK_ID:?not an array task: submit with sbatch --array=FIRST-LAST}
+task=${SLURM_ARRAY_TASK_ID:?not an array task: submit with sbatch --array=FIRST-LAST}
+per=${FRAMES_PER_TASK:-1}
+first=$((task * per)) last=$((task * per + per - 1))
 
-exec "${SPECULA:-specula}" render "$scene" --frame "$frame" -o "$out" --skip-existing \
+exec "${SPECULA:-specula}" render "$scene" --frame "$first..$last" -o "$out" --skip-existing \
     --threads "${SLURM_CPUS_PER_TASK:-1}" --quiet "$@"

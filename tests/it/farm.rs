@@ -368,6 +368,16 @@ fn a_window_renders_alike_on_one_and_two_threads_with_each_kernel() {
 
 /// Runs a script of `deploy/slurm/` with bash, as Slurm would run it for array task `task`.
 fn slurm_script(script: &str, task: Option<usize>, args: &[&str]) -> std::process::Output {
+    slurm_script_env(script, task, args, &[])
+}
+
+/// [`slurm_script`] with more variables in its environment.
+fn slurm_script_env(
+    script: &str,
+    task: Option<usize>,
+    args: &[&str],
+    env: &[(&str, &str)],
+) -> std::process::Output {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("deploy/slurm")
         .join(script);
@@ -376,7 +386,9 @@ fn slurm_script(script: &str, task: Option<usize>, args: &[&str]) -> std::proces
         .args(args)
         .env("SPECULA", env!("CARGO_BIN_EXE_specula"))
         .env_remove("SLURM_ARRAY_TASK_ID")
-        .env_remove("SLURM_CPUS_PER_TASK");
+        .env_remove("SLURM_CPUS_PER_TASK")
+        .env_remove("FRAMES_PER_TASK")
+        .envs(env.iter().copied());
     if let Some(t) = task {
         cmd.env("SLURM_ARRAY_TASK_ID", t.to_string());
     }
@@ -420,6 +432,31 @@ fn the_slurm_tile_and_merge_scripts_cover_the_image() {
     assert!(pixels(Path::new(&merged)) == pixels(Path::new(&full)));
     let t = read_tile(&tiles.join("tile_0004.png")).unwrap();
     assert_eq!(t.window.corners(), [100, 101, 200, 203]);
+    // FRAMES_PER_TASK=3: task 1 renders frames 3, 4 and 5 of an animation.
+    let orbit = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/orbit.toml");
+    let pattern = dir.join("orbit_##.png").display().to_string();
+    let args = [
+        orbit.to_str().unwrap(),
+        pattern.as_str(),
+        "--width",
+        "64",
+        "--height",
+        "48",
+    ];
+    let o = slurm_script_env(
+        "render-array.sbatch",
+        Some(1),
+        &args,
+        &[("FRAMES_PER_TASK", "3")],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let frames: Vec<bool> = (0..8)
+        .map(|f| dir.join(format!("orbit_{f:02}.png")).exists())
+        .collect();
+    assert_eq!(
+        frames,
+        [false, false, false, true, true, true, false, false]
+    );
     // Outside an array job, the frame script says how to submit it.
     let o = slurm_script(
         "render-array.sbatch",
