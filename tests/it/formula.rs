@@ -483,6 +483,23 @@ proptest! {
     }
 }
 
+/// Found by `random_surfaces_never_panic`: a value finite in f64 but past f32's range
+/// (`pow(sin(pi), -pi)` is about 1e50) is refused like NaN, naming the key; it never reaches
+/// the mesh as an infinite position.
+#[test]
+fn positions_beyond_f32_are_errors() {
+    let text = "[[objects]]\nmesh = { parametric = { x = \"pow(sin(pi), -(pi))\", y = \"u\", z = \"v\", segments = [5, 4] } }\n";
+    let e = Scene::parse(text, "big.toml", Path::new("."))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("big.toml")
+            && e.contains("objects[0].mesh.parametric.x")
+            && e.contains("not finite"),
+        "{e}"
+    );
+}
+
 #[test]
 fn surfaces_compare_by_their_formulas() {
     let read = |text: &str| {

@@ -112,17 +112,20 @@ impl Parametric {
                     }
                 }
             });
-        if let Some(bad) = samples.iter().position(|s| !s.p.is_finite()) {
+        // Positions are stored in f32: a value past its range is as undefined as NaN.
+        let fits = |c: f64| (c as f32).is_finite();
+        if let Some(bad) = samples
+            .iter()
+            .position(|s| !s.p.to_array().into_iter().all(fits))
+        {
             let (i, j) = (bad % cols, bad / cols);
             let uv = [us[i], Self::at(self.v, j as u32, nv)];
-            let k = (0..3)
-                .find(|&k| !samples[bad].p[k].is_finite())
-                .unwrap_or(0);
+            let k = (0..3).find(|&k| !fits(samples[bad].p[k])).unwrap_or(0);
             let at = self.xyz[k].undefined_at(&uv).unwrap_or(1);
             return Err(FormulaError {
                 key: AXES[k].to_string(),
                 message: format!(
-                    "at character {at}: the formula is not finite (NaN or infinite) at (u, v) = ({}, {}); expected a formula defined over the whole u and v ranges",
+                    "at character {at}: the formula is not finite (NaN, infinite, or beyond +-3.4e38) at (u, v) = ({}, {}); expected a formula defined over the whole u and v ranges",
                     uv[0], uv[1]
                 ),
             });
