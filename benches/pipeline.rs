@@ -125,6 +125,26 @@ fn shade_frame(c: &mut Criterion) {
     g.finish();
 }
 
+/// Frames of `scene` on `pool`, by one renderer that keeps its buffers from frame to frame.
+fn bench_renders(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    id: BenchmarkId,
+    pool: &rayon::ThreadPool,
+    scene: &Scene,
+) {
+    let mut renderer = Renderer::new();
+    g.bench_function(id, |b| {
+        b.iter(|| {
+            pool.install(|| {
+                let frame = renderer.render(scene, &RenderOptions::default());
+                let shaded = frame.stats.pixels_shaded;
+                renderer.recycle(frame);
+                shaded
+            })
+        });
+    });
+}
+
 /// Whole frames, from the loaded scene to the finished framebuffer, by resolution, triangle
 /// count and thread count.
 fn frame(c: &mut Criterion) {
@@ -139,18 +159,7 @@ fn frame(c: &mut Criterion) {
             scene.set_size(Some(w), Some(h)).expect("size");
             for (threads, pool) in &pools {
                 let id = BenchmarkId::new(format!("{name}/{w}x{h}"), format!("{threads}_threads"));
-                // One renderer per configuration, keeping its buffers from frame to frame.
-                let mut renderer = Renderer::new();
-                g.bench_function(id, |b| {
-                    b.iter(|| {
-                        pool.install(|| {
-                            let frame = renderer.render(&scene, &RenderOptions::default());
-                            let shaded = frame.stats.pixels_shaded;
-                            renderer.recycle(frame);
-                            shaded
-                        })
-                    });
-                });
+                bench_renders(&mut g, id, pool, &scene);
             }
         }
     }
@@ -168,17 +177,8 @@ fn multisample(c: &mut Criterion) {
     for samples in [1, 4, 8, 16] {
         let mut scene = load("perf_100k");
         scene.image.samples = samples;
-        let mut renderer = Renderer::new();
-        g.bench_function(BenchmarkId::new("perf_100k/2_threads", samples), |b| {
-            b.iter(|| {
-                pool.install(|| {
-                    let frame = renderer.render(&scene, &RenderOptions::default());
-                    let shaded = frame.stats.pixels_shaded;
-                    renderer.recycle(frame);
-                    shaded
-                })
-            });
-        });
+        let id = BenchmarkId::new("perf_100k/2_threads", samples);
+        bench_renders(&mut g, id, &pool, &scene);
     }
     g.finish();
 }

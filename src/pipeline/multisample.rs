@@ -90,11 +90,11 @@ fn ids_at(p: &TileBuffers, i0: usize) -> i32x8 {
     wide::bytemuck::cast(ids)
 }
 
-/// The first two groups of the samples of a segment's 8 pixels, lane by lane: how many
-/// samples hold sample 0's id, the id of the first sample that differs (sample 0's id where
+/// The first two groups of the samples of a segment's 8 pixels, lane by lane: sample 0's
+/// id, how many samples hold it, the id of the first sample that differs (sample 0's id where
 /// none does) and how many samples hold that one.
 #[inline(always)]
-fn two_groups(planes: &[TileBuffers], i0: usize) -> (i32x8, i32x8, i32x8) {
+fn two_groups(planes: &[TileBuffers], i0: usize) -> (i32x8, i32x8, i32x8, i32x8) {
     let first_id = ids_at(&planes[0], i0);
     let (mut first, mut second) = (i32x8::splat(1), first_id);
     for p in &planes[1..] {
@@ -109,7 +109,7 @@ fn two_groups(planes: &[TileBuffers], i0: usize) -> (i32x8, i32x8, i32x8) {
     for p in &planes[1..] {
         seconds -= ids_at(p, i0).simd_eq(second) & has_second;
     }
-    (first, second, seconds)
+    (first_id, first, second, seconds)
 }
 
 /// What a pixel's samples hold besides sample 0's triangle: how many samples that triangle
@@ -227,8 +227,7 @@ impl Resolve<'_> {
                 sums[x..x + LANES].fill(0.0);
             }
             // Two groups per pixel, lane by lane: sample 0's id and the first other one.
-            let (first, second, seconds) = two_groups(planes, i0);
-            let first_id = ids_at(&planes[0], i0);
+            let (first_id, first, second, seconds) = two_groups(planes, i0);
             let first_bg = first_id.simd_eq(none);
             let has_second = !second.simd_eq(first_id);
             let second_bg = second.simd_eq(none) & has_second;

@@ -19,7 +19,7 @@
 use crate::pipeline::fixed::{FIXED_HALF, FIXED_ONE};
 use crate::pipeline::samples::SamplePattern;
 use crate::pipeline::setup::{
-    LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, is_top_left, raster_tri_to_dwords,
+    LOCAL_BITS, NO_TRIANGLE, RasterTri, SetupChunk, is_top_left, pixel_box8, raster_tri_to_dwords,
 };
 use crate::pipeline::tiles::TILE_SIZE;
 use crate::simd::prefetch::prefetch;
@@ -295,15 +295,12 @@ impl SmallSetup8 {
         let (mut bx0, mut by0, mut bx1, mut by1) =
             (b[1] & low, b[1] >> 16i32, b[2] & low, b[2] >> 16i32);
         if shift != [0, 0] {
-            // A sample's plane: the box of the moved triangle's pixel centers, within the box
-            // of all samples (the one-sample box of `setup`: `-floor((half - v) / one)` to
-            // `floor((v - half) / one)`); a tighter box than all samples' is fewer blocks.
-            let half = i32x8::splat(FIXED_HALF);
-            let bits = FIXED_ONE.trailing_zeros() as i32;
-            let lo = |v: [i32x8; 3]| -((half - v[0].min(v[1]).min(v[2])) >> bits);
-            let hi = |v: [i32x8; 3]| (v[0].max(v[1]).max(v[2]) - half) >> bits;
-            (bx0, by0) = (bx0.max(lo(x)), by0.max(lo(y)));
-            (bx1, by1) = (bx1.min(hi(x)), by1.min(hi(y)));
+            // A sample's plane: the box of the moved triangle's pixel centers (setup's box of
+            // one sample at the center), within the box of all samples; a tighter box than all
+            // samples' is fewer blocks.
+            let c = pixel_box8(x, y, ([FIXED_HALF; 2], [FIXED_HALF; 2]));
+            (bx0, by0) = (bx0.max(c[0]), by0.max(c[1]));
+            (bx1, by1) = (bx1.min(c[2]), by1.min(c[3]));
         }
         let s = |v: usize| i32x8::splat(v as i32);
         let x_start = bx0.max(s(tile.x0));

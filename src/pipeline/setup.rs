@@ -130,15 +130,15 @@ impl RasterTri {
     #[must_use]
     pub fn shifted(&self, [dx, dy]: [i32; 2]) -> Self {
         let (x, y) = (self.x.map(|v| v + dx), self.y.map(|v| v + dy));
-        let lo = |v: [i32; 3]| -(FIXED_HALF - v[0].min(v[1]).min(v[2])).div_euclid(FIXED_ONE);
-        let hi = |v: [i32; 3]| (v[0].max(v[1]).max(v[2]) - FIXED_HALF).div_euclid(FIXED_ONE);
+        // The moved triangle's pixel centers (the extent of one sample at the center).
+        let c = pixel_box(x, y, ([FIXED_HALF; 2], [FIXED_HALF; 2]));
         let b = self.bbox.map(i32::from);
         // Empty boxes stay empty (`x0 > x1`) within `u16`.
         let bbox = [
-            b[0].max(lo(x)).min(b[2] + 1),
-            b[1].max(lo(y)).min(b[3] + 1),
-            b[2].min(hi(x)),
-            b[3].min(hi(y)),
+            b[0].max(c[0]).min(b[2] + 1),
+            b[1].max(c[1]).min(b[3] + 1),
+            b[2].min(c[2]),
+            b[3].min(c[3]),
         ];
         Self {
             x,
@@ -681,22 +681,17 @@ fn setup8_from(ctx: &SetupContext, b: &Batch, f: &Facing8) -> Setup8 {
     let y = [y[0], front.select(y[2], y[1]), front.select(y[1], y[2])];
     let fz = wide::bytemuck::cast::<i32x8, f32x8>(front);
     let z = [z[0], fz.select(z[2], z[1]), fz.select(z[1], z[2])];
-    // Bounding box of the pixels with a sample inside the vertices' box (`sample_box`):
-    // `-floor((s_hi - v) / one)` and `floor((v - s_lo) / one)`, arithmetic shifts here.
-    let shift = FIXED_ONE.trailing_zeros();
-    let ([lo_x, lo_y], [hi_x, hi_y]) = ctx.sample_extent;
-    let [lo_x, lo_y, hi_x, hi_y] = [lo_x, lo_y, hi_x, hi_y].map(i32x8::splat);
-    let lo = |v: [i32x8; 3], s: i32x8| -((s - v[0].min(v[1]).min(v[2])) >> shift);
-    let hi = |v: [i32x8; 3], s: i32x8| (v[0].max(v[1]).max(v[2]) - s) >> shift;
+    // Bounding box of the pixels with a sample inside the vertices' box (`sample_box`).
     let (w, h) = (
         ctx.viewport.width as i32 - 1,
         ctx.viewport.height as i32 - 1,
     );
+    let pixels = pixel_box8(x, y, ctx.sample_extent);
     let bbox = [
-        lo(x, hi_x).max(zero),
-        lo(y, hi_y).max(zero),
-        hi(x, lo_x).min(i32x8::splat(w)),
-        hi(y, lo_y).min(i32x8::splat(h)),
+        pixels[0].max(zero),
+        pixels[1].max(zero),
+        pixels[2].min(i32x8::splat(w)),
+        pixels[3].min(i32x8::splat(h)),
     ];
     let empty = bbox[0].simd_gt(bbox[2]) | bbox[1].simd_gt(bbox[3]);
     // `barycentric_gradients` and `plane`, lane by lane.
@@ -855,15 +850,41 @@ fn pixels(x: i32, y: i32) -> Vec2 {
 /// when `p one + s_lo <= v`.
 #[inline(always)]
 fn sample_box(ctx: &SetupContext, x: [i32; 3], y: [i32; 3]) -> [i32; 4] {
-    let ([lo_x, lo_y], [hi_x, hi_y]) = ctx.sample_extent;
+    let b = pixel_box(x, y, ctx.sample_extent);
+    [
+        b[0].max(0),
+        b[1].max(0),
+        b[2].min(ctx.viewport.width as i32 - 1),
+        b[3].min(ctx.viewport.height as i32 - 1),
+    ]
+}
+
+/// [`pixel_box`] of eight triangles, one per lane: `-floor((s_hi - v) / one)` and
+/// `floor((v - s_lo) / one)` with arithmetic shifts.
+#[inline(always)]
+pub(crate) fn pixel_box8(
+    x: [wide::i32x8; 3],
+    y: [wide::i32x8; 3],
+    ([lo_x, lo_y], [hi_x, hi_y]): ([i32; 2], [i32; 2]),
+) -> [wide::i32x8; 4] {
+    use wide::i32x8;
+    let shift = FIXED_ONE.trailing_zeros();
+    let first = |v: [i32x8; 3], s: i32| -((i32x8::splat(s) - v[0].min(v[1]).min(v[2])) >> shift);
+    let last = |v: [i32x8; 3], s: i32| (v[0].max(v[1]).max(v[2]) - i32x8::splat(s)) >> shift;
+    [first(x, hi_x), first(y, hi_y), last(x, lo_x), last(y, lo_y)]
+}
+
+/// [`sample_box`] before clamping to the image: the pixels with a sample of the extent
+/// `([lo_x, lo_y], [hi_x, hi_y])` inside the box of `x`, `y`.
+#[inline(always)]
+fn pixel_box(
+    x: [i32; 3],
+    y: [i32; 3],
+    ([lo_x, lo_y], [hi_x, hi_y]): ([i32; 2], [i32; 2]),
+) -> [i32; 4] {
     let first = |v: [i32; 3], s: i32| -(s - v[0].min(v[1]).min(v[2])).div_euclid(FIXED_ONE);
     let last = |v: [i32; 3], s: i32| (v[0].max(v[1]).max(v[2]) - s).div_euclid(FIXED_ONE);
-    [
-        first(x, hi_x).max(0),
-        first(y, hi_y).max(0),
-        last(x, lo_x).min(ctx.viewport.width as i32 - 1),
-        last(y, lo_y).min(ctx.viewport.height as i32 - 1),
-    ]
+    [first(x, hi_x), first(y, hi_y), last(x, lo_x), last(y, lo_y)]
 }
 
 #[inline(always)]

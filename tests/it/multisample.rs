@@ -87,6 +87,15 @@ fn straight_edges_give_each_pixel_its_share_of_the_samples() {
     assert_eq!(image.pixel(40, 12).unwrap(), [64; 3]);
 }
 
+/// The shading mode a scene file names `name`.
+fn shading_mode(name: &str) -> specula::scene::ShadingMode {
+    match name {
+        "phong" => specula::scene::ShadingMode::Phong,
+        "gouraud" => specula::scene::ShadingMode::Gouraud,
+        _ => specula::scene::ShadingMode::Flat,
+    }
+}
+
 /// Multisampled frames are the same bytes on 1, 2 and 3 threads, in every shading mode.
 #[test]
 fn multisampled_images_do_not_depend_on_the_thread_count() {
@@ -94,11 +103,7 @@ fn multisampled_images_do_not_depend_on_the_thread_count() {
         let mut s = Scene::default_scene();
         s.set_size(Some(301), Some(187)).unwrap();
         s.image.samples = samples;
-        s.shading = match shading {
-            "phong" => specula::scene::ShadingMode::Phong,
-            "gouraud" => specula::scene::ShadingMode::Gouraud,
-            _ => specula::scene::ShadingMode::Flat,
-        };
+        s.shading = shading_mode(shading);
         let frame = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
@@ -168,11 +173,7 @@ fn multisampled_pixels_stay_within_their_neighbourhood() {
             for samples in [4, 8, 16] {
                 let mut s = base.clone();
                 s.overlays.clear();
-                s.shading = match shading {
-                    "phong" => specula::scene::ShadingMode::Phong,
-                    "gouraud" => specula::scene::ShadingMode::Gouraud,
-                    _ => specula::scene::ShadingMode::Flat,
-                };
+                s.shading = shading_mode(shading);
                 s.image.samples = 1;
                 let plain = render(&s, &RenderOptions::default()).image.to_framebuffer();
                 s.image.samples = samples;
