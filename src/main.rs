@@ -22,7 +22,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use specula::crop::{CropWindow, encode_png_with_record, merge, parse_corners, read_tile};
 use specula::diagram::{DiagramError, DiagramSpec, render_png, render_svg};
 use specula::explain::explain;
-use specula::framebuffer::{Framebuffer, write_atomically};
+use specula::framebuffer::{Framebuffer, TiledImage, write_atomically};
 use specula::output::{GifWriter, frame_path, has_frame_pattern};
 use specula::overlay::draw_overlays;
 use specula::render::{
@@ -480,8 +480,9 @@ fn run_render(args: &RenderArgs, quiet: bool) -> Result<(), Failure> {
             } else {
                 for &f in &todo {
                     let out = output_of(args, f);
-                    let (image, line) = job.render(&mut renderer, f, &out, &tiles_done)?;
-                    write_output(&out, |w| encode_frame(&image, window.as_ref(), w))?;
+                    let line = job.render(&mut renderer, f, &out, &tiles_done, |image| {
+                        write_output(&out, |w| image.encode(window.as_ref(), w))
+                    })?;
                     job.print(line.as_deref());
                 }
                 Ok(())
@@ -638,15 +639,17 @@ struct FrameJob<'a> {
 }
 
 impl FrameJob<'_> {
-    /// Renders frame `f` (with its timed repeats and overlays): the image, and the line that
-    /// reports it (a JSON line, a summary, or nothing with `--quiet`).
+    /// Renders frame `f` (with its timed repeats and overlays) and hands its image to
+    /// `write`; returns the line that reports it (a JSON line, a summary, or nothing with
+    /// `--quiet`).
     fn render(
         &self,
         renderer: &mut Renderer,
         f: u32,
         out: &Path,
         progress: &AtomicUsize,
-    ) -> Result<(Framebuffer, Option<String>), Failure> {
+        write: impl FnOnce(FrameImage<'_>) -> Result<(), Failure>,
+    ) -> Result<Option<String>, Failure> {
         let scene = self.animation.frame(f).map_err(Failure::input)?;
         let options = RenderOptions {
             kernel: self.kernel,
@@ -675,8 +678,9 @@ impl FrameJob<'_> {
         } else {
             None
         };
+        write(image)?;
         renderer.recycle(frame);
-        Ok((image, line))
+        Ok(line)
     }
 
     /// Renders `frames` into one animated GIF at `path`, written atomically: a failure or a
@@ -697,9 +701,13 @@ impl FrameJob<'_> {
             self.animation.fps(),
             frames.len(),
             |i| {
-                let (image, line) = self.render(renderer, frames[i], path, progress)?;
+                let mut rows = None;
+                let line = self.render(renderer, frames[i], path, progress, |image| {
+                    rows = Some(image.into_framebuffer());
+                    Ok(())
+                })?;
                 lines.push(line);
-                Ok(image)
+                rows.ok_or_else(|| Failure::output("internal error: a frame without an image"))
             },
         )?;
         for line in &lines {
@@ -747,45 +755,64 @@ impl FrameJob<'_> {
     }
 }
 
+/// A frame's finished image: the renderer's tiles as they are, streamed into the PNG row by
+/// row (no second copy of a large image), or rows made for overlays or a window.
+enum FrameImage<'a> {
+    Tiles(&'a TiledImage),
+    Rows(Framebuffer),
+}
+
+impl FrameImage<'_> {
+    /// Encodes the image as PNG, with the window's record if it is one.
+    fn encode(
+        &self,
+        window: Option<&CropWindow>,
+        out: &mut dyn Write,
+    ) -> Result<(), image::ImageError> {
+        match (self, window) {
+            (Self::Rows(image), Some(w)) => encode_png_with_record(image, w, out),
+            (Self::Rows(image), None) => image.encode_png(out),
+            (Self::Tiles(tiles), _) => tiles.encode_png(out),
+        }
+    }
+
+    fn into_framebuffer(self) -> Framebuffer {
+        match self {
+            Self::Tiles(tiles) => tiles.to_framebuffer(),
+            Self::Rows(image) => image,
+        }
+    }
+}
+
 /// The image a frame writes: the render with its overlays, cut to the window if there is
 /// one. Overlays are drawn in full-image coordinates on the full canvas (background outside
 /// the window's tiles) before the window is cut out: a window's pixels are the full
 /// render's, overlays clipped to the window.
-fn frame_image(
+fn frame_image<'a>(
     scene: &Scene,
-    frame: &Frame,
+    frame: &'a Frame,
     kernel: Kernel,
     window: Option<&CropWindow>,
-) -> Result<Framebuffer, Failure> {
-    let image = if let Some(w) = window
-        && scene.overlays.is_empty()
-    {
-        w.cut_tiled(&frame.image)
-    } else {
-        let mut image = frame.image.to_framebuffer();
-        if !scene.overlays.is_empty() {
-            let prepared = prepare(scene, kernel, &mut StageTimes::default());
-            draw_overlays(scene, &prepared, kernel, &mut image)
-                .map_err(|e| Failure::input(format!("{}: {e}", scene.name)))?;
-        }
-        match window {
-            Some(w) => w.cut(&image),
-            None => Some(image),
+) -> Result<FrameImage<'a>, Failure> {
+    let image = match window {
+        None if scene.overlays.is_empty() => return Ok(FrameImage::Tiles(&frame.image)),
+        Some(w) if scene.overlays.is_empty() => w.cut_tiled(&frame.image),
+        _ => {
+            let mut image = frame.image.to_framebuffer();
+            if !scene.overlays.is_empty() {
+                let prepared = prepare(scene, kernel, &mut StageTimes::default());
+                draw_overlays(scene, &prepared, kernel, &mut image)
+                    .map_err(|e| Failure::input(format!("{}: {e}", scene.name)))?;
+            }
+            match window {
+                Some(w) => w.cut(&image),
+                None => Some(image),
+            }
         }
     };
-    image.ok_or_else(|| Failure::output("internal error: the window does not fit the frame"))
-}
-
-/// Encodes a frame's image as PNG, with the window's record if it is one.
-fn encode_frame(
-    image: &Framebuffer,
-    window: Option<&CropWindow>,
-    out: &mut dyn Write,
-) -> Result<(), image::ImageError> {
-    match window {
-        Some(w) => encode_png_with_record(image, w, out),
-        None => image.encode_png(out),
-    }
+    image
+        .map(FrameImage::Rows)
+        .ok_or_else(|| Failure::output("internal error: the window does not fit the frame"))
 }
 
 fn run_merge(args: &MergeArgs) -> Result<(), Failure> {

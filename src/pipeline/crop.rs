@@ -219,22 +219,7 @@ pub fn encode_png_with_record(
     window: &CropWindow,
     out: impl Write,
 ) -> Result<(), image::ImageError> {
-    let err = |e: png::EncodingError| match e {
-        png::EncodingError::IoError(e) => image::ImageError::IoError(e),
-        other => image::ImageError::Encoding(image::error::EncodingError::new(
-            image::ImageFormat::Png.into(),
-            other,
-        )),
-    };
-    let mut encoder = png::Encoder::new(out, image.width() as u32, image.height() as u32);
-    encoder.set_color(png::ColorType::Rgb);
-    encoder.set_depth(png::BitDepth::Eight);
-    encoder
-        .add_text_chunk(CROP_KEY.to_string(), window.record())
-        .map_err(err)?;
-    let mut writer = encoder.write_header().map_err(err)?;
-    writer.write_image_data(image.pixels()).map_err(err)?;
-    writer.finish().map_err(err)
+    image.encode_png_with_text(out, Some((CROP_KEY, &window.record())))
 }
 
 /// Why windows could not be merged. Every message names the file.

@@ -83,18 +83,27 @@ impl Framebuffer {
     }
 
     /// Encodes the image as PNG into `out` (a file, standard output, a buffer): the same
-    /// bytes wherever they go.
+    /// bytes wherever they go ([`encode_png_rows`]).
     ///
     /// # Errors
     /// The encoder's error, or the writer's as [`image::ImageError::IoError`].
     pub fn encode_png(&self, out: impl Write) -> Result<(), image::ImageError> {
-        use image::ImageEncoder as _;
-        image::codecs::png::PngEncoder::new(out).write_image(
-            &self.pixels,
-            self.width as u32,
-            self.height as u32,
-            image::ExtendedColorType::Rgb8,
-        )
+        self.encode_png_with_text(out, None)
+    }
+
+    /// [`Framebuffer::encode_png`] with a tEXt chunk `(key, value)`, if given.
+    ///
+    /// # Errors
+    /// As [`Framebuffer::encode_png`].
+    pub fn encode_png_with_text(
+        &self,
+        out: impl Write,
+        text: Option<(&str, &str)>,
+    ) -> Result<(), image::ImageError> {
+        let row_bytes = 3 * self.width;
+        encode_png_rows(out, (self.width, self.height), text, |y, row| {
+            row.copy_from_slice(&self.pixels[y * row_bytes..(y + 1) * row_bytes]);
+        })
     }
 
     /// Writes a PNG file via a temporary file renamed into place ([`write_atomically`]).
@@ -104,6 +113,57 @@ impl Framebuffer {
     pub fn write_png(&self, path: &Path) -> Result<(), WriteError> {
         write_atomically(path, |w| self.encode_png(w))
     }
+}
+
+/// Encodes an 8-bit RGB PNG of `(width, height)` into `out`, one row at a time: `row(y, buf)`
+/// fills row `y` (`3 * width` bytes, row 0 at the top), and the row is filtered and compressed
+/// before the next is asked for, so an image is encoded with one row of memory beside it. A
+/// tEXt chunk `(key, value)` is written before the pixels if given. Every PNG specula writes
+/// goes through here: the same settings (balanced compression, adaptive filters), the same
+/// bytes for the same pixels.
+///
+/// # Errors
+/// The encoder's error, or the writer's as [`image::ImageError::IoError`].
+pub fn encode_png_rows(
+    out: impl Write,
+    (width, height): (usize, usize),
+    text: Option<(&str, &str)>,
+    mut row: impl FnMut(usize, &mut [u8]),
+) -> Result<(), image::ImageError> {
+    let err = |e: png::EncodingError| match e {
+        png::EncodingError::IoError(e) => image::ImageError::IoError(e),
+        other => image::ImageError::Encoding(image::error::EncodingError::new(
+            image::ImageFormat::Png.into(),
+            other,
+        )),
+    };
+    let size = |n: usize| {
+        u32::try_from(n).map_err(|_| {
+            image::ImageError::Encoding(image::error::EncodingError::new(
+                image::ImageFormat::Png.into(),
+                format!("{n} pixels is past PNG's size limit"),
+            ))
+        })
+    };
+    let mut encoder = png::Encoder::new(out, size(width)?, size(height)?);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_compression(png::Compression::Balanced);
+    encoder.set_filter(png::Filter::Adaptive);
+    if let Some((key, value)) = text {
+        encoder
+            .add_text_chunk(key.to_string(), value.to_string())
+            .map_err(err)?;
+    }
+    let mut writer = encoder.write_header().map_err(err)?;
+    let mut stream = writer.stream_writer().map_err(err)?;
+    let mut buf = vec![0u8; 3 * width];
+    for y in 0..height {
+        row(y, &mut buf);
+        stream.write_all(&buf).map_err(image::ImageError::IoError)?;
+    }
+    stream.finish().map_err(err)?;
+    writer.finish().map_err(err)
 }
 
 /// Writes `path` atomically: `body` writes the whole file first, and only then does it
@@ -244,19 +304,30 @@ impl TiledImage {
             .map(|&p| unpack(p))
     }
 
+    /// Writes row `y` of the image into `out` (`3 * width` bytes of RGB).
+    fn row_into(&self, y: usize, out: &mut [u8]) {
+        let (ty, ry) = (y / TILE_SIZE, y % TILE_SIZE);
+        let w = self.grid.width;
+        for (tx, dst) in out.chunks_mut(3 * TILE_SIZE).enumerate() {
+            let base = (ty * self.grid.tiles_x + tx) * TILE_SIZE * TILE_SIZE + ry * TILE_SIZE;
+            let tw = TILE_SIZE.min(w - tx * TILE_SIZE);
+            for (px, rgb) in self.data[base..base + tw]
+                .iter()
+                .zip(dst.chunks_exact_mut(3))
+            {
+                rgb.copy_from_slice(&unpack(*px));
+            }
+        }
+    }
+
     /// The row-major image.
     #[must_use]
     pub fn to_framebuffer(&self) -> Framebuffer {
         let (w, h) = (self.grid.width, self.grid.height);
-        let mut pixels = Vec::with_capacity(3 * w * h);
-        for y in 0..h {
-            let (ty, ry) = (y / TILE_SIZE, y % TILE_SIZE);
-            for tx in 0..self.grid.tiles_x {
-                let base = (ty * self.grid.tiles_x + tx) * TILE_SIZE * TILE_SIZE + ry * TILE_SIZE;
-                let tw = TILE_SIZE.min(w - tx * TILE_SIZE);
-                for &px in &self.data[base..base + tw] {
-                    pixels.extend_from_slice(&unpack(px));
-                }
+        let mut pixels = vec![0; 3 * w * h];
+        if w > 0 {
+            for (y, row) in pixels.chunks_exact_mut(3 * w).enumerate() {
+                self.row_into(y, row);
             }
         }
         Framebuffer {
@@ -264,6 +335,25 @@ impl TiledImage {
             height: h,
             pixels,
         }
+    }
+
+    /// Encodes the image as PNG into `out`, streaming its rows out of the tiles: no row-major
+    /// copy of the image is made. The bytes are those of `self.to_framebuffer().encode_png()`.
+    ///
+    /// # Errors
+    /// As [`Framebuffer::encode_png`].
+    pub fn encode_png(&self, out: impl Write) -> Result<(), image::ImageError> {
+        encode_png_rows(out, (self.grid.width, self.grid.height), None, |y, row| {
+            self.row_into(y, row);
+        })
+    }
+
+    /// Writes a PNG file via a temporary file renamed into place ([`write_atomically`]).
+    ///
+    /// # Errors
+    /// [`WriteError`] naming the path.
+    pub fn write_png(&self, path: &Path) -> Result<(), WriteError> {
+        write_atomically(path, |w| self.encode_png(w))
     }
 }
 
@@ -291,6 +381,15 @@ mod tests {
         assert_eq!(fb.pixel(5, 0), Some([0, 5, 0]));
         assert_eq!(t.pixel(TILE_SIZE + 2, 1), Some([1, 2, 1]));
         assert_eq!(t.pixel(TILE_SIZE + 3, 0), None);
+        let (mut streamed, mut copied) = (Vec::new(), Vec::new());
+        t.encode_png(&mut streamed).unwrap();
+        fb.encode_png(&mut copied).unwrap();
+        assert_eq!(
+            streamed, copied,
+            "streamed rows encode as the row-major copy does"
+        );
+        let decoded = image::load_from_memory(&streamed).unwrap().to_rgb8();
+        assert_eq!(decoded.as_raw().as_slice(), fb.pixels());
     }
 
     #[test]
