@@ -7,11 +7,11 @@
 //! ([`crate::simd::kernel16`]) where the CPU has it and the pair allows, and is `Simd8` otherwise.
 //! All consume the same structure-of-arrays input, so any slots into the pipeline.
 //!
-//! The 8-lane kernel has two forms: `OneSide`, for the common case of 8 lanes that see one
-//! side of one object under lights without spots (per-side and per-light constants folded in
-//! advance), and `Lighting8`, the general form (lanes of mixed sides, spot lights). The
-//! 16-lane kernel is `OneSide` on 16 lanes. All are held to the scalar reference by the same
-//! tests.
+//! The SIMD kernels have two forms: `OneSide` ([`crate::simd::one_side`]), for the common case
+//! of lanes that see one side of one object under lights without spots (per-side and
+//! per-light constants folded in advance), written once and run at 8 and at 16 lanes; and
+//! `Lighting8`, the general 8-lane form (lanes of mixed sides, spot lights). All are held to
+//! the scalar reference by the same tests.
 
 use glam::Vec3;
 
@@ -19,10 +19,8 @@ use crate::model::color::{pack, quantize_rgb};
 use crate::model::lighting::{Facing, Lighting, MaterialPair};
 use crate::pipeline::resolve::Segment;
 use crate::simd::avx512::Avx512;
-use crate::simd::kernel8::{
-    LightProducts, LightProducts8, Lighting8, Material8, OneSide, SideMaterial, quantize8,
-    uniform_side,
-};
+use crate::simd::kernel8::{LightProducts8, Lighting8, Material8, quantize8, uniform_side};
+use crate::simd::one_side::{LightProducts, OneSide, SideMaterial};
 use crate::simd::{LANES, Mask8, Vec3x8, lanes_not_equal};
 
 /// Which implementation of the lighting equation runs.
@@ -295,8 +293,9 @@ impl ShadeContext {
     }
 
     /// Shades two segments like [`ShadeContext::shade_segment`]. With [`Kernel::Simd`], on a
-    /// CPU with AVX-512, when all 16 lanes see one side under spot-free lights and an integer
-    /// shininess, they run through the 16-lane kernel together.
+    /// CPU with AVX-512, when all 16 lanes see one side under spot-free lights (any shininess:
+    /// the 16-lane kernel raises a fractional one by `pow` on each half), they run through the
+    /// 16-lane kernel together.
     #[inline(always)]
     #[must_use]
     pub fn shade_pair(&self, kernel: Kernel, a: &Segment, b: &Segment) -> [[u32; LANES]; 2] {
@@ -313,7 +312,7 @@ impl ShadeContext {
             return None;
         };
         let run = |side: u32| {
-            one.sides.get(side as usize)?.power.integer()?;
+            one.sides.get(side as usize)?;
             let products = self.side_products(side);
             Some(isa.shade(
                 one,

@@ -1,30 +1,25 @@
-//! The 8-lane shading kernel: the lighting equation on 8 points per step, in structure of
+//! The 8-lane shading kernels: the lighting equation on 8 points per step, in structure of
 //! arrays (`wide` f32x8), on every x86-64 CPU.
 //!
-//! Two forms: `OneSide`, for the common case of 8 lanes that see one side of one object under
-//! lights without spots (per-side and per-light constants folded in advance), and
-//! `Lighting8`, the general form (lanes of mixed sides, spot lights). The 16-lane kernel
-//! ([`super::kernel16`]) is `OneSide` on 16 lanes. All are held to the scalar reference
-//! `crate::model::lighting::Lighting::color_at` by the same tests.
+//! Two forms: the one-side kernel ([`super::one_side`], written once for every width) at 8
+//! lanes, for the common case of 8 lanes that see one side of one object under lights
+//! without spots, and `Lighting8`, the general form (lanes of mixed sides, spot lights). All
+//! are held to the scalar reference `crate::model::lighting::Lighting::color_at` by the same
+//! tests.
 
 use glam::Vec3;
 
-use crate::model::lighting::{Light, LightSource, Lighting, Material, SpecularModel};
-use crate::simd::{F32x8, LANES, Mask8, Power, Vec3x8, pack_rgba8};
+use crate::model::lighting::{Lighting, Material, SpecularModel};
+use crate::simd::one_side::{
+    LightProducts, OneSide, PlainLight, SideMaterial, Simd, V3, ambient_sum, light_geometry,
+};
+use crate::simd::{F32x8, LANES, Mask8, Vec3x8, pack_rgba8};
 
 /// Lights the SIMD kernel evaluates phase by phase (see `Lighting8::shade`). Two, not four:
 /// four lights' values do not fit AVX2's 16 registers beside the point's, and the spills
 /// cost more than the extra overlap gains (docs/decisions.md, D28). The 16-lane AVX-512
 /// kernel (`kernel16`), with 32 registers, keeps groups of four.
 pub(crate) const LIGHT_GROUP: usize = 2;
-
-/// The material a side is lit with, resolved once: for a two-sided back face the back
-/// material with the normal flipped, else the front material.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct SideMaterial {
-    pub(crate) material: Material,
-    pub(crate) flip: bool,
-}
 
 /// A material in every lane.
 #[derive(Clone, Copy, Debug)]
@@ -83,32 +78,6 @@ pub(crate) struct Light8 {
     pub(crate) ambient: Vec3x8,
     pub(crate) diffuse: Vec3x8,
     pub(crate) specular: Vec3x8,
-}
-
-/// A light's position (point light) or direction toward it (directional), whether it is a
-/// point light, and its `(a, b, c)` attenuation unless that is identically 1 (a directional
-/// light, or `(1, 0, 0)`).
-pub(crate) fn light_geometry(light: &Light) -> (Vec3, bool, Option<[f32; 3]>) {
-    match light.source {
-        LightSource::Point(p) => (
-            p,
-            true,
-            (light.attenuation != Vec3::X).then(|| light.attenuation.to_array()),
-        ),
-        LightSource::Directional(d) => (d, false, None),
-    }
-}
-
-/// `global_ambient`, plus every light's ambient when it is not attenuated (then
-/// `sum ka La_i = ka sum La_i` is added once).
-pub(crate) fn ambient_sum(l: &Lighting) -> Vec3 {
-    if l.model.attenuate_ambient {
-        l.model.global_ambient
-    } else {
-        l.lights
-            .iter()
-            .fold(l.model.global_ambient, |acc, x| acc + x.ambient)
-    }
 }
 
 /// The lighting environment splatted for the 8-lane kernel.
@@ -260,26 +229,6 @@ impl Lighting8 {
     }
 }
 
-/// The 8 points being lit: positions, unit normals, unit view vectors and `n.v`.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Surface {
-    pub(crate) p: Vec3x8,
-    pub(crate) n: Vec3x8,
-    pub(crate) v: Vec3x8,
-    pub(crate) n_dot_v: F32x8,
-}
-
-/// The per-light products of one side's material with one light's colors.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct LightProducts {
-    /// `kd * Ld`.
-    pub(crate) diffuse: Vec3,
-    /// `ks * Ls`.
-    pub(crate) specular: Vec3,
-    /// `ka * La` (added per light only when ambient is attenuated).
-    pub(crate) ambient: Vec3,
-}
-
 /// [`LightProducts`] broadcast to 8 lanes, as the one-side kernel reads them: each term's
 /// multiply-add takes its factor straight from memory (on AVX2's 16 registers each broadcast
 /// would be a separate instruction: docs/decisions.md, D30).
@@ -300,122 +249,104 @@ impl LightProducts8 {
     }
 }
 
-/// A light as the one-side kernel reads it: its position as plain scalars (broadcast where
-/// used), its attenuation also pre-broadcast.
+/// The 8-lane token: `wide`'s f32x8, compiled for the build's target (AVX2 in the default
+/// build, two SSE halves on plain x86-64). Every CPU runs it.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct PlainLight {
-    /// Position (point light) or unit direction toward the light (directional).
-    pub(crate) at: Vec3,
-    pub(crate) point: bool,
-    /// `(a, b, c)`, or `None` when the attenuation is identically 1.
-    pub(crate) attenuation: Option<[f32; 3]>,
-    /// The same, broadcast: the 8-lane kernel's multiply-adds read them from memory.
-    pub(crate) attenuation8: Option<[F32x8; 3]>,
-}
+pub(crate) struct Wide8;
 
-/// What a side contributes that does not depend on the point, folded once.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct SideTerms {
-    /// `ke + ka * (global ambient + every unattenuated light ambient)`.
-    pub(crate) base: Vec3,
-    /// Two-sided back face: the normal is flipped.
-    pub(crate) flip: bool,
-    /// The specular power, planned for the side's shininess.
-    pub(crate) power: Power,
-    /// Under Blinn, for an even integer shininess `s`, the power `s / 2`: the one-side
-    /// kernels' term (8 and 16 lanes) is then `((n.h)^2)^(s/2)`, with `(n.h)^2` by a
-    /// reciprocal, not a square root.
-    pub(crate) half_power: Option<Power>,
-}
+impl Simd for Wide8 {
+    type F = F32x8;
+    /// Pre-broadcast: each term's multiply-add takes its factor straight from memory (D30).
+    type Products = LightProducts8;
+    const GROUP: usize = LIGHT_GROUP;
 
-impl SideTerms {
-    /// The power the one-side kernels raise their specular base to, and whether that base is
-    /// `(n.h)^2` (`half_power`) rather than `n.h` or `r.v`.
     #[inline(always)]
-    pub(crate) fn specular_power(&self) -> (Power, bool) {
-        self.half_power.map_or((self.power, false), |h| (h, true))
+    fn splat(self, v: f32) -> F32x8 {
+        F32x8::splat(v)
+    }
+    #[inline(always)]
+    fn add(self, a: F32x8, b: F32x8) -> F32x8 {
+        a + b
+    }
+    #[inline(always)]
+    fn sub(self, a: F32x8, b: F32x8) -> F32x8 {
+        a - b
+    }
+    #[inline(always)]
+    fn mul(self, a: F32x8, b: F32x8) -> F32x8 {
+        a * b
+    }
+    #[inline(always)]
+    fn neg(self, a: F32x8) -> F32x8 {
+        -a
+    }
+    #[inline(always)]
+    fn mul_add(self, a: F32x8, b: F32x8, c: F32x8) -> F32x8 {
+        a.mul_add(b, c)
+    }
+    #[inline(always)]
+    fn mul_sub(self, a: F32x8, b: F32x8, c: F32x8) -> F32x8 {
+        a.mul_add(b, -c)
+    }
+    #[inline(always)]
+    fn max(self, a: F32x8, b: F32x8) -> F32x8 {
+        a.max(b)
+    }
+    #[inline(always)]
+    fn min(self, a: F32x8, b: F32x8) -> F32x8 {
+        a.min(b)
+    }
+    #[inline(always)]
+    fn rsqrt(self, x: F32x8) -> F32x8 {
+        x.rsqrt()
+    }
+    #[inline(always)]
+    fn recip(self, x: F32x8) -> F32x8 {
+        x.recip()
+    }
+    #[inline(always)]
+    fn recip_estimate(self, x: F32x8) -> F32x8 {
+        x.recip_estimate()
+    }
+    #[inline(always)]
+    fn pow(self, x: F32x8, e: f32) -> F32x8 {
+        x.pow(F32x8::splat(e))
+    }
+    #[inline(always)]
+    fn lit_mul(self, n_dot_l: F32x8, a: F32x8, b: F32x8) -> F32x8 {
+        n_dot_l.gt(F32x8::ZERO).select(a * b, F32x8::ZERO)
+    }
+    #[inline(always)]
+    fn attenuation(self, light: &PlainLight) -> Option<[F32x8; 3]> {
+        light.attenuation8
+    }
+    #[inline(always)]
+    fn diffuse(self, p: &LightProducts8) -> V3<F32x8> {
+        v3(p.diffuse)
+    }
+    #[inline(always)]
+    fn specular(self, p: &LightProducts8) -> V3<F32x8> {
+        v3(p.specular)
+    }
+    #[inline(always)]
+    fn ambient(self, p: &LightProducts8) -> V3<F32x8> {
+        v3(p.ambient)
     }
 }
 
-/// The kernel for the common case, 8 lanes that see the same side of the same object under
-/// lights without spots: everything that depends only on the side or the light is a scalar
-/// folded in advance, so that per light the lanes compute just
-///
-/// - `L = P - p`, `1/|L|` (one refined rsqrt), `n.l = (n.L)/|L|`, `l.v = (L.v)/|L|`,
-/// - the attenuation `1/(a + b d + c d^2)` with `d = |L|^2 / |L|`, by the reciprocal
-///   estimate alone ([`F32x8::recip_estimate`]: relative error at most 1.5 * 2^-12, which the
-///   light's terms take linearly, at most 0.1 of a quantization step),
-/// - the specular base: Blinn `n.h = (n.l + n.v) / sqrt(2 + 2 l.v)` (as `vectors::halfway`,
-///   zero where `l = -v`), Phong `r.v = 2 (n.l)(n.v) - l.v` (`r = 2(n.l)n - l` dotted with `v`),
-/// - the power by [`Power`] (repeated squaring for integer shininess); for an even integer
-///   shininess `s` Blinn's term is `((n.h)^2)^(s/2)`, `(n.h)^2 = (n.l + n.v)^2 / (2 + 2 l.v)`
-///   (zero where `n.h < 0`), by a reciprocal instead of a reciprocal square root,
-///
-/// without forming `l`, `h` or `r` as vectors. The algebra is exact; roundings and the
-/// attenuation's estimate differ from [`Lighting8::shade`], and both are held to the scalar
-/// reference by the same tests.
-#[derive(Clone, Debug)]
-pub(crate) struct OneSide {
-    pub(crate) lights: Vec<PlainLight>,
-    /// Per side id.
-    pub(crate) sides: Vec<SideTerms>,
-    pub(crate) eye: Vec3,
-    pub(crate) backward: Vec3,
-    pub(crate) local_viewer: bool,
-    pub(crate) blinn: bool,
-    pub(crate) attenuate_ambient: bool,
+#[inline(always)]
+fn v3(v: Vec3x8) -> V3<F32x8> {
+    V3 {
+        x: v.x,
+        y: v.y,
+        z: v.z,
+    }
 }
 
 impl OneSide {
-    /// `None` when some light is a spot (the general kernel handles those).
-    pub(crate) fn new(l: &Lighting, sides: &[SideMaterial]) -> Option<Self> {
-        if l.lights.iter().any(|x| x.spot.is_some()) {
-            return None;
-        }
-        let lights = l
-            .lights
-            .iter()
-            .map(|light| {
-                let (at, point, attenuation) = light_geometry(light);
-                PlainLight {
-                    at,
-                    point,
-                    attenuation,
-                    attenuation8: attenuation.map(|k| k.map(F32x8::splat)),
-                }
-            })
-            .collect();
-        let ambient_sum = ambient_sum(l);
-        let blinn = l.model.specular == SpecularModel::Blinn;
-        let terms = sides
-            .iter()
-            .map(|side| {
-                let m = &side.material;
-                let power = Power::new(m.shininess);
-                SideTerms {
-                    base: m.emission + m.ambient * ambient_sum,
-                    flip: side.flip,
-                    power,
-                    half_power: power
-                        .integer()
-                        .filter(|n| blinn && n % 2 == 0 && *n > 0)
-                        .map(|n| Power::new((n / 2) as f32)),
-                }
-            })
-            .collect();
-        Some(Self {
-            lights,
-            sides: terms,
-            eye: l.viewer.eye,
-            backward: l.viewer.backward,
-            local_viewer: l.model.local_viewer,
-            blinn,
-            attenuate_ambient: l.model.attenuate_ambient,
-        })
-    }
-
     /// The clamped color of 8 points `p` with interpolated normals `n` (normalized here) that
-    /// all see side `side`, whose light products are `products`.
+    /// all see side `side`, whose light products are `products`: the one-side kernel on 8
+    /// lanes.
     #[inline(always)]
     pub(crate) fn shade(
         &self,
@@ -424,137 +355,12 @@ impl OneSide {
         side: usize,
         products: &[LightProducts8],
     ) -> Vec3x8 {
-        let terms = &self.sides[side];
-        let n = n.normalize_or_zero();
-        let n = if terms.flip { -n } else { n };
-        let v = if self.local_viewer {
-            (Vec3x8::splat(self.eye) - p).normalize_or_zero()
-        } else {
-            Vec3x8::splat(self.backward)
-        };
-        let n_dot_v = n.dot(v);
-        let mut color = Vec3x8::splat(terms.base);
-        // Lights in groups of fixed size, phase by phase (geometry, powers, sums), as in
-        // `Lighting8::shade`: the chains of different lights are independent and overlap, and
-        // a fixed group size lets the compiler keep each phase's values in registers.
-        let at = Surface { p, n, v, n_dot_v };
-        let (power, squared) = terms.specular_power();
-        let mut lights = self.lights.as_slice();
-        let mut products = products;
-        while lights.len() >= LIGHT_GROUP {
-            let (l, rest) = lights.split_at(LIGHT_GROUP);
-            let (pr, prest) = products.split_at(LIGHT_GROUP);
-            group::<LIGHT_GROUP>(self, l, pr, (power, squared), &at, &mut color);
-            (lights, products) = (rest, prest);
-        }
-        // The rest (fewer than LIGHT_GROUP) one light at a time, in order.
-        for (l, pr) in lights.chunks(1).zip(products.chunks(1)) {
-            group::<1>(self, l, pr, (power, squared), &at, &mut color);
-        }
+        let c = self.shade_lanes(Wide8, v3(p), v3(n), side, products);
         Vec3x8 {
-            x: color.x.saturate(),
-            y: color.y.saturate(),
-            z: color.z.saturate(),
+            x: c.x,
+            y: c.y,
+            z: c.z,
         }
-    }
-}
-
-/// One light's `n.l`, specular base and attenuation at the surface points.
-#[inline(always)]
-pub(crate) fn light_terms(
-    one: &OneSide,
-    light: &PlainLight,
-    at: &Surface,
-    squared: bool,
-) -> (F32x8, F32x8, F32x8) {
-    let Surface { p, n, v, n_dot_v } = *at;
-    let mut gain = F32x8::ONE;
-    let (n_dot_l, l_dot_v);
-    if light.point {
-        let to_light = Vec3x8::splat(light.at) - p;
-        let len2 = to_light.length_squared().max(F32x8::splat(1e-30));
-        let inv = len2.rsqrt();
-        if let Some([a, b, c]) = light.attenuation8 {
-            let d = len2 * inv;
-            // The estimate alone: the light's terms scale linearly with the gain, so its
-            // relative error (at most 1.5 * 2^-12) moves a channel by at most 0.1 of a
-            // quantization step (docs/decisions.md, D33).
-            gain = d.mul_add(c, b).mul_add(d, a).recip_estimate();
-        }
-        n_dot_l = n.dot(to_light) * inv;
-        l_dot_v = to_light.dot(v) * inv;
-    } else {
-        let l = Vec3x8::splat(light.at);
-        n_dot_l = n.dot(l);
-        l_dot_v = l.dot(v);
-    }
-    let base = if one.blinn {
-        // A refined rsqrt, and the attenuation above a reciprocal estimate: no square root
-        // or division per light, whose one unit would be the bottleneck (docs/decisions.md, D32).
-        let len2 = l_dot_v
-            .mul_add(F32x8::splat(2.0), F32x8::splat(2.0))
-            .max(F32x8::splat(1e-12));
-        let num = n_dot_l + n_dot_v;
-        if squared {
-            // `(n.h)^2 = num^2 / |l + v|^2`, zero where `n.h < 0` (which the power takes as
-            // 0): no square root on the chain, and one squaring fewer.
-            let num = num.max(F32x8::ZERO);
-            num * num * len2.recip()
-        } else {
-            num * len2.rsqrt()
-        }
-    } else {
-        (n_dot_l + n_dot_l).mul_add(n_dot_v, -l_dot_v)
-    };
-    (n_dot_l, base, gain)
-}
-
-/// Adds one light's diffuse and specular terms (and attenuated ambient), given its `n.l`,
-/// powered specular base and attenuation.
-#[inline(always)]
-pub(crate) fn accumulate(
-    one: &OneSide,
-    pr: &LightProducts8,
-    (n_dot_l, powered, gain): (F32x8, F32x8, F32x8),
-    color: &mut Vec3x8,
-) {
-    // No highlight on the dark side.
-    let s = n_dot_l.gt(F32x8::ZERO).select(powered * gain, F32x8::ZERO);
-    let d = n_dot_l.max(F32x8::ZERO) * gain;
-    *color = pr.diffuse.mul_add(d, *color);
-    *color = pr.specular.mul_add(s, *color);
-    if one.attenuate_ambient {
-        *color = pr.ambient.mul_add(gain, *color);
-    }
-}
-
-/// `K` lights phase by phase (geometry, powers, sums): the chains of different lights are
-/// independent and overlap, and a fixed group size keeps each phase's values in registers.
-/// `lights` and `products` hold exactly `K` each (nothing is added otherwise).
-#[inline(always)]
-pub(crate) fn group<const K: usize>(
-    one: &OneSide,
-    lights: &[PlainLight],
-    products: &[LightProducts8],
-    (power, squared): (Power, bool),
-    at: &Surface,
-    color: &mut Vec3x8,
-) {
-    let (Ok(lights), Ok(products)) = (
-        <&[PlainLight; K]>::try_from(lights),
-        <&[LightProducts8; K]>::try_from(products),
-    ) else {
-        return;
-    };
-    let mut n_dot_l = [F32x8::ZERO; K];
-    let mut base = [F32x8::ZERO; K];
-    let mut gain = [F32x8::ONE; K];
-    for g in 0..K {
-        (n_dot_l[g], base[g], gain[g]) = light_terms(one, &lights[g], at, squared);
-    }
-    power.eval_each(&mut base);
-    for g in 0..K {
-        accumulate(one, &products[g], (n_dot_l[g], base[g], gain[g]), color);
     }
 }
 
@@ -580,4 +386,63 @@ pub(crate) fn srgb_encode8(c: F32x8) -> F32x8 {
     let curve = F32x8::splat(1.055).mul_add(c.pow(F32x8::splat(1.0 / 2.4)), F32x8::splat(-0.055));
     c.le(F32x8::splat(0.003_130_8))
         .select(c * F32x8::splat(12.92), curve)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::simd::Power;
+    use crate::simd::one_side::power_each;
+
+    fn lanes(f: impl Fn(usize) -> f32) -> F32x8 {
+        F32x8::new(std::array::from_fn(f))
+    }
+
+    /// `x^p` on 8 lanes, as the one-side kernel raises its specular bases.
+    fn eval(p: Power, x: F32x8) -> F32x8 {
+        let mut v = [x];
+        power_each(Wide8, p, &mut v);
+        v[0]
+    }
+
+    #[test]
+    fn planned_powers_match_powf_and_never_go_denormal() {
+        let b = lanes(|i| [0.0, 1e-6, 0.05, 0.3, 0.5, 0.9, 0.999, 1.0][i]);
+        for s in [
+            0.0f32, 1.0, 2.0, 3.0, 7.0, 40.0, 64.0, 128.0, 4096.0, 12.5, 5000.0,
+        ] {
+            let p = Power::new(s);
+            assert_eq!(
+                p.integer().is_some(),
+                s.fract() == 0.0 && s <= 4096.0,
+                "{s}"
+            );
+            let got = eval(p, b).to_array();
+            let direct = b.pow(F32x8::splat(s)).to_array();
+            for (i, g) in got.iter().enumerate() {
+                let x = b.to_array()[i];
+                let want = crate::model::lighting::power(x, s);
+                // The documented bound: relative e 2^-24 (rounding per squaring doubles), or
+                // pow's 2e-5.
+                let rel = (s * 2f32.powi(-24)).max(2e-5);
+                assert!(
+                    (g - want).abs() <= rel * want + 1e-15,
+                    "{x}^{s}: {g} vs {want}"
+                );
+                if p.integer().is_some() {
+                    assert!(g.is_normal(), "{x}^{s} = {g} is not normal");
+                }
+                assert!((g - direct[i]).abs() <= 2.0 * rel * want + 1e-15);
+            }
+        }
+        let neg = eval(Power::new(3.0), F32x8::splat(-0.5)).to_array();
+        assert!(
+            neg.iter().all(|&v| v <= 1e-29),
+            "negative bases count as 0: {neg:?}"
+        );
+        assert_eq!(
+            eval(Power::new(0.0), F32x8::splat(-2.0)).to_array(),
+            [1.0; 8]
+        );
+    }
 }

@@ -2,9 +2,10 @@
 //! and every `unsafe` block of the crate.
 //!
 //! [`F32x8`] is eight f32 lanes, [`Mask8`] a per-lane condition, [`Vec3x8`] eight 3-vectors
-//! in structure-of-arrays form. The kernels ([`kernel8`], and [`kernel16`] on 16 lanes with
-//! AVX-512, entered through [`avx512`]) and the 8-lane vertex stage read like the scalar
-//! formula on these types; [`prefetch`] holds the cache hints. `wide` is used directly
+//! in structure-of-arrays form. The one-side kernel ([`one_side`]) is written once, generic
+//! over a [`one_side::Simd`] token, and instantiated at 8 lanes ([`kernel8`], beside the
+//! general 8-lane kernel) and at 16 with AVX-512 ([`kernel16`], entered through [`avx512`]);
+//! the kernels and the 8-lane vertex stage read like the scalar formula; [`prefetch`] holds the cache hints. `wide` is used directly
 //! elsewhere only for integer lanes and transposes in setup (`setup8`) and the raster
 //! (`SmallSetup8`).
 //!
@@ -28,6 +29,7 @@
 
 pub mod prefetch;
 pub mod avx512;
+pub mod one_side;
 pub mod kernel8;
 pub mod kernel16;
 
@@ -336,7 +338,7 @@ impl F32x8 {
 }
 
 /// `x^e` for one exponent `e >= 0` fixed in advance (a material's shininess), planned once and
-/// evaluated on many lanes.
+/// evaluated on many lanes (by the one-side kernel's `power_each`, at any width).
 ///
 /// An integer exponent up to [`Power::MAX_INT`] runs as repeated squaring (at most
 /// `2 log2(e)` multiplications instead of a log2 and an exp2): the relative error is below
@@ -369,60 +371,24 @@ impl Power {
     }
 
     /// The exponent when it is evaluated by repeated squaring (`Some(0)` for `e = 0`).
+    #[inline(always)]
     #[must_use]
     pub fn integer(&self) -> Option<u32> {
         self.int
     }
 
     /// The floor bases are raised to before repeated squaring.
+    #[inline(always)]
     #[must_use]
     pub fn floor(&self) -> f32 {
         self.floor
     }
 
-    /// `x^exp` on every lane.
+    /// The exponent.
     #[inline(always)]
     #[must_use]
-    pub fn eval(&self, x: F32x8) -> F32x8 {
-        let mut v = [x];
-        self.eval_each(&mut v);
-        v[0]
-    }
-
-    /// `x^exp` for each of several vectors, in place: the squarings of the different vectors
-    /// are independent, so they overlap (one loop, `K` chains).
-    #[inline(always)]
-    pub fn eval_each<const K: usize>(&self, xs: &mut [F32x8; K]) {
-        let Some(mut n) = self.int else {
-            for x in xs.iter_mut() {
-                *x = x.pow(F32x8::splat(self.exp));
-            }
-            return;
-        };
-        if n == 0 {
-            *xs = [F32x8::ONE; K];
-            return;
-        }
-        // `max` returns its second operand for NaN: a NaN base counts as the floor.
-        let floor = F32x8::splat(self.floor);
-        let mut base = xs.map(|x| x.max(floor));
-        // The lowest set bit starts the product, then square and multiply up.
-        while n & 1 == 0 {
-            base = base.map(|b| b * b);
-            n >>= 1;
-        }
-        let mut acc = base;
-        n >>= 1;
-        while n > 0 {
-            base = base.map(|b| b * b);
-            if n & 1 == 1 {
-                for (a, b) in acc.iter_mut().zip(&base) {
-                    *a = *a * *b;
-                }
-            }
-            n >>= 1;
-        }
-        *xs = acc;
+    pub fn exponent(&self) -> f32 {
+        self.exp
     }
 }
 
@@ -901,43 +867,6 @@ mod tests {
         assert_eq!(
             F32x8::splat(-0.5).pow(F32x8::splat(3.0)).to_array(),
             [0.0; 8]
-        );
-    }
-
-    #[test]
-    fn planned_powers_match_powf_and_never_go_denormal() {
-        let b = lanes(|i| [0.0, 1e-6, 0.05, 0.3, 0.5, 0.9, 0.999, 1.0][i]);
-        for s in [
-            0.0f32, 1.0, 2.0, 3.0, 7.0, 40.0, 64.0, 128.0, 4096.0, 12.5, 5000.0,
-        ] {
-            let p = Power::new(s);
-            assert_eq!(p.int.is_some(), s.fract() == 0.0 && s <= 4096.0, "{s}");
-            let got = p.eval(b).to_array();
-            let direct = b.pow(F32x8::splat(s)).to_array();
-            for (i, g) in got.iter().enumerate() {
-                let x = b.to_array()[i];
-                let want = crate::model::lighting::power(x, s);
-                // The documented bound: relative e 2^-24 (rounding per squaring doubles), or
-                // pow's 2e-5.
-                let rel = (s * 2f32.powi(-24)).max(2e-5);
-                assert!(
-                    (g - want).abs() <= rel * want + 1e-15,
-                    "{x}^{s}: {g} vs {want}"
-                );
-                if p.int.is_some() {
-                    assert!(g.is_normal(), "{x}^{s} = {g} is not normal");
-                }
-                assert!((g - direct[i]).abs() <= 2.0 * rel * want + 1e-15);
-            }
-        }
-        let neg = Power::new(3.0).eval(F32x8::splat(-0.5)).to_array();
-        assert!(
-            neg.iter().all(|&v| v <= 1e-29),
-            "negative bases count as 0: {neg:?}"
-        );
-        assert_eq!(
-            Power::new(0.0).eval(F32x8::splat(-2.0)).to_array(),
-            [1.0; 8]
         );
     }
 
