@@ -5,7 +5,8 @@ figure, renders to exactly the pixels recorded in tests/pixels/hashes.txt.
 A change that must not change what users see (a refactoring, a speed-up) keeps this green;
 one that changes pixels on purpose records the new hashes with --update and says why in its
 commit. The hash is SHA-256 of the decoded RGB rows (not of the PNG file, whose compression
-may change), with the size.
+may change), with the size. Scenes render with `--kernel simd8`, so that the hashes hold on
+every host, with or without AVX-512.
 
     python3 tests/pixels/check.py [--specula target/release/specula] [--update]
 
@@ -109,7 +110,10 @@ def render(specula, scene, mode, text, out, work):
             path = os.path.join(os.path.dirname(path), f".pixels-{os.getpid()}-{mode}.toml")
             with open(path, "w", encoding="utf-8") as f:
                 f.write("\n".join(lines) + "\n")
-        cmd = [specula, "render", path, "-o", out, "--quiet"]
+        # The 8-lane kernel: the default (`simd`) runs 16 lanes on AVX-512 CPUs, whose
+        # estimates round differently (held to the scalar reference by tests/it/kernel.rs);
+        # the 8-lane pixels are the same on every CPU the default build runs on.
+        cmd = [specula, "render", path, "-o", out, "--quiet", "--kernel", "simd8"]
     try:
         subprocess.run(cmd, check=True, cwd=work)
     finally:
