@@ -3,7 +3,7 @@
 //!
 //! [`F32x8`] is eight f32 lanes, [`Mask8`] a per-lane condition, [`Vec3x8`] eight 3-vectors
 //! in structure-of-arrays form. The one-side kernel ([`one_side`]) is written once, generic
-//! over a [`one_side::Simd`] token, and instantiated at 8 lanes ([`kernel8`], beside the
+//! over a `one_side::Simd` token, and instantiated at 8 lanes ([`kernel8`], beside the
 //! general 8-lane kernel) and at 16 with AVX-512 ([`kernel16`], entered through [`avx512`]);
 //! the kernels and the 8-lane vertex stage read like the scalar formula; [`prefetch`] holds the cache hints. `wide` is used directly
 //! elsewhere only for integer lanes and transposes in setup (`setup8`) and the raster

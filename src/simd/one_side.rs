@@ -2,7 +2,7 @@
 //! of points that all see one side of one object under lights without spots, with everything
 //! that depends only on the side or the light folded in advance.
 //!
-//! The algorithm is generic over [`Simd`], a token type whose methods are the lane operations
+//! The algorithm is generic over `Simd`, a token type whose methods are the lane operations
 //! (the `S: Simd` pattern of vello_cpu's fine kernels): the 8-lane kernel
 //! ([`super::kernel8`], `wide` on every x86-64 CPU) and the 16-lane kernel
 //! ([`super::kernel16`], AVX-512 behind its run-time token) are this code instantiated at
