@@ -5,10 +5,10 @@
 //! registers instead of 16. The algorithm is the one the 8-lane kernel runs
 //! ([`super::one_side`], `OneSide::shade_lanes`), instantiated here with
 //! [`Avx512`](super::avx512::Avx512) as its `Simd` token: this module gives only the 16-lane
-//! operations, in `core::arch` intrinsics, and the entry compiled with `#[target_feature]` that the whole kernel is
-//! inlined into. The token exists only after `is_x86_feature_detected!` found the features,
-//! so every intrinsic here runs only on a CPU that has it: that is the safety argument of
-//! each of this module's `unsafe` blocks.
+//! operations, in `core::arch` intrinsics, and the entry compiled with `#[target_feature]`
+//! that the whole kernel is inlined into. The token exists only after
+//! `is_x86_feature_detected!` found the features, so every intrinsic here runs only on a CPU
+//! that has it: that is the safety argument of each of this module's `unsafe` blocks.
 //!
 //! What the width decides, by rounding only:
 //! - `1/sqrt` starts from `vrsqrt14ps` (14 bits, against about 12 for `rsqrtps`) and takes
