@@ -5,9 +5,9 @@
 //! in structure-of-arrays form. The one-side kernel ([`one_side`]) is written once, generic
 //! over a `one_side::Simd` token, and instantiated at 8 lanes ([`kernel8`], beside the
 //! general 8-lane kernel) and at 16 with AVX-512 ([`kernel16`], entered through [`avx512`]);
-//! the kernels and the 8-lane vertex stage read like the scalar formula; [`prefetch`] holds the cache hints. `wide` is used directly
-//! elsewhere only for integer lanes and transposes in setup (`setup8`) and the raster
-//! (`SmallSetup8`).
+//! the kernels and the 8-lane vertex stage read like the scalar formula; [`prefetch`] holds
+//! the cache hints. `wide` is used directly elsewhere only for integer lanes and transposes
+//! in setup (`setup8`) and the raster (`SmallSetup8`).
 //!
 //! `wide` chooses its instructions when the crate is compiled: with AVX2 and FMA enabled
 //! (`-C target-cpu=x86-64-v3`, this repository's default, see `.cargo/config.toml` and
