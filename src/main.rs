@@ -480,8 +480,8 @@ fn run_render(args: &RenderArgs, quiet: bool) -> Result<(), Failure> {
             } else {
                 for &f in &todo {
                     let out = output_of(args, f);
-                    let line = job.render(&mut renderer, f, &out, &tiles_done, |image| {
-                        write_output(&out, |w| image.encode(window.as_ref(), w))
+                    let ((), line) = job.render(&mut renderer, f, &out, &tiles_done, |image| {
+                        write_output(&out, |w| image.encode(w))
                     })?;
                     job.print(line.as_deref());
                 }
@@ -640,16 +640,16 @@ struct FrameJob<'a> {
 
 impl FrameJob<'_> {
     /// Renders frame `f` (with its timed repeats and overlays) and hands its image to
-    /// `write`; returns the line that reports it (a JSON line, a summary, or nothing with
-    /// `--quiet`).
-    fn render(
+    /// `write`; returns what `write` returned and the line that reports the frame (a JSON
+    /// line, a summary, or nothing with `--quiet`).
+    fn render<T>(
         &self,
         renderer: &mut Renderer,
         f: u32,
         out: &Path,
         progress: &AtomicUsize,
-        write: impl FnOnce(FrameImage<'_>) -> Result<(), Failure>,
-    ) -> Result<Option<String>, Failure> {
+        write: impl FnOnce(FrameImage<'_>) -> Result<T, Failure>,
+    ) -> Result<(T, Option<String>), Failure> {
         let scene = self.animation.frame(f).map_err(Failure::input)?;
         let options = RenderOptions {
             kernel: self.kernel,
@@ -678,9 +678,9 @@ impl FrameJob<'_> {
         } else {
             None
         };
-        write(image)?;
+        let written = write(image)?;
         renderer.recycle(frame);
-        Ok(line)
+        Ok((written, line))
     }
 
     /// Renders `frames` into one animated GIF at `path`, written atomically: a failure or a
@@ -701,13 +701,11 @@ impl FrameJob<'_> {
             self.animation.fps(),
             frames.len(),
             |i| {
-                let mut rows = None;
-                let line = self.render(renderer, frames[i], path, progress, |image| {
-                    rows = Some(image.into_framebuffer());
-                    Ok(())
+                let (image, line) = self.render(renderer, frames[i], path, progress, |image| {
+                    Ok(image.into_framebuffer())
                 })?;
                 lines.push(line);
-                rows.ok_or_else(|| Failure::output("internal error: a frame without an image"))
+                Ok(image)
             },
         )?;
         for line in &lines {
@@ -756,30 +754,27 @@ impl FrameJob<'_> {
 }
 
 /// A frame's finished image: the renderer's tiles as they are, streamed into the PNG row by
-/// row (no second copy of a large image), or rows made for overlays or a window.
+/// row (no second copy of a large image); rows made for overlays; or a window's rows.
 enum FrameImage<'a> {
     Tiles(&'a TiledImage),
     Rows(Framebuffer),
+    Window(Framebuffer, CropWindow),
 }
 
 impl FrameImage<'_> {
-    /// Encodes the image as PNG, with the window's record if it is one.
-    fn encode(
-        &self,
-        window: Option<&CropWindow>,
-        out: &mut dyn Write,
-    ) -> Result<(), image::ImageError> {
-        match (self, window) {
-            (Self::Rows(image), Some(w)) => encode_png_with_record(image, w, out),
-            (Self::Rows(image), None) => image.encode_png(out),
-            (Self::Tiles(tiles), _) => tiles.encode_png(out),
+    /// Encodes the image as PNG, a window with its record.
+    fn encode(&self, out: &mut dyn Write) -> Result<(), image::ImageError> {
+        match self {
+            Self::Tiles(tiles) => tiles.encode_png(out),
+            Self::Rows(image) => image.encode_png(out),
+            Self::Window(image, w) => encode_png_with_record(image, w, out),
         }
     }
 
     fn into_framebuffer(self) -> Framebuffer {
         match self {
             Self::Tiles(tiles) => tiles.to_framebuffer(),
-            Self::Rows(image) => image,
+            Self::Rows(image) | Self::Window(image, _) => image,
         }
     }
 }
@@ -794,24 +789,26 @@ fn frame_image<'a>(
     kernel: Kernel,
     window: Option<&CropWindow>,
 ) -> Result<FrameImage<'a>, Failure> {
-    let image = match window {
-        None if scene.overlays.is_empty() => return Ok(FrameImage::Tiles(&frame.image)),
-        Some(w) if scene.overlays.is_empty() => w.cut_tiled(&frame.image),
-        _ => {
-            let mut image = frame.image.to_framebuffer();
-            if !scene.overlays.is_empty() {
-                let prepared = prepare(scene, kernel, &mut StageTimes::default());
-                draw_overlays(scene, &prepared, kernel, &mut image)
-                    .map_err(|e| Failure::input(format!("{}: {e}", scene.name)))?;
-            }
-            match window {
-                Some(w) => w.cut(&image),
-                None => Some(image),
-            }
-        }
-    };
-    image
-        .map(FrameImage::Rows)
+    if scene.overlays.is_empty() {
+        let Some(&w) = window else {
+            return Ok(FrameImage::Tiles(&frame.image));
+        };
+        return window_image(w.cut_tiled(&frame.image), w);
+    }
+    let mut image = frame.image.to_framebuffer();
+    let prepared = prepare(scene, kernel, &mut StageTimes::default());
+    draw_overlays(scene, &prepared, kernel, &mut image)
+        .map_err(|e| Failure::input(format!("{}: {e}", scene.name)))?;
+    match window {
+        Some(&w) => window_image(w.cut(&image), w),
+        None => Ok(FrameImage::Rows(image)),
+    }
+}
+
+/// The window `w` cut out of a frame (`None` if it did not fit, which a checked window
+/// cannot do).
+fn window_image(cut: Option<Framebuffer>, w: CropWindow) -> Result<FrameImage<'static>, Failure> {
+    cut.map(|image| FrameImage::Window(image, w))
         .ok_or_else(|| Failure::output("internal error: the window does not fit the frame"))
 }
 
