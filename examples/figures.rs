@@ -9,7 +9,7 @@
 //!   pixel (`--samples 4`), as every picture of a render here;
 //! - `diagram.png` / `diagram.svg`: the textbook figure with the relations filled in;
 //! - `diagram_tir.png`: the same from inside glass, past the critical angle;
-//! - the gallery of formula surfaces: each `examples/NAME.toml` of [`GALLERY`] at 200x150, 4
+//! - the gallery of formula surfaces: each `examples/NAME.toml` of the named surfaces ([`NAMED`]) at 200x150, 4
 //!   samples per pixel (`NAME.png`).
 
 use std::path::Path;
@@ -20,6 +20,7 @@ use specula::overlay::draw_overlays;
 use specula::render::Kernel;
 use specula::render::{RenderOptions, StageTimes, prepare, render};
 use specula::scene::Scene;
+use specula::scene::formula::NAMED;
 
 fn save_pixmap(pixmap: &tiny_skia::Pixmap, path: &Path) -> Result<(), Box<dyn std::error::Error>> {
     let mut image = Framebuffer::filled(pixmap.width() as usize, pixmap.height() as usize, [0; 3]);
@@ -31,16 +32,6 @@ fn save_pixmap(pixmap: &tiny_skia::Pixmap, path: &Path) -> Result<(), Box<dyn st
     Ok(())
 }
 
-/// The named formula surfaces of the README's gallery, each an example scene.
-const GALLERY: [&str; 6] = [
-    "klein_bottle",
-    "mobius",
-    "torus_knot",
-    "superellipsoid",
-    "heart",
-    "gyroid",
-];
-
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/images");
     std::fs::create_dir_all(&out)?;
@@ -48,10 +39,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // The default scene, as `specula render -o demo.png` draws it.
     let scene = Scene::default_scene();
     let frame = render(&scene, &RenderOptions::default());
-    frame
-        .image
-        .to_framebuffer()
-        .write_png(&out.join("default.png"))?;
+    frame.image.write_png(&out.join("default.png"))?;
     println!(
         "default.png: {} pixels shaded in {:.1} ms",
         frame.stats.pixels_shaded,
@@ -78,16 +66,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
 
     // The gallery, as `specula render examples/NAME.toml --width 200 --height 150 --samples 4`.
-    for name in GALLERY {
+    for name in NAMED {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("examples/{name}.toml"));
         let mut scene = Scene::load(&path)?;
         scene.set_size(Some(200), Some(150))?;
         scene.image.samples = 4;
         let frame = render(&scene, &RenderOptions::default());
-        frame
-            .image
-            .to_framebuffer()
-            .write_png(&out.join(format!("{name}.png")))?;
+        frame.image.write_png(&out.join(format!("{name}.png")))?;
     }
 
     // The textbook figure, as `specula diagram -o diagram.png --equations --svg diagram.svg`.

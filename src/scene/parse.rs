@@ -22,7 +22,7 @@ use toml::Spanned;
 use super::animation::{Animation, RawAnimation};
 use super::camera::{Camera, CameraError};
 use super::file::{MAX_SCENE_BYTES, read_regular};
-use super::formula::Surface;
+use super::formula::{self, Surface};
 use super::mesh::generators::Generator;
 use super::mesh::obj::load_obj;
 use super::mesh::{Mesh, NormalsMode};
@@ -369,21 +369,22 @@ impl<'de> Deserialize<'de> for MeshSpec {
                 Ok(MeshSpec::File(s.to_string()))
             }
             fn visit_map<M: MapAccess<'de>>(self, mut map: M) -> Result<MeshSpec, M::Error> {
-                const GENERATORS: &[&str] = &[
-                    "sphere",
-                    "torus",
-                    "plane",
-                    "cube",
-                    "cylinder",
-                    "parametric",
-                    "implicit",
-                    "klein_bottle",
-                    "mobius",
-                    "torus_knot",
-                    "superellipsoid",
-                    "heart",
-                    "gyroid",
-                ];
+                const BUILT_IN: [&str; 5] = ["sphere", "torus", "plane", "cube", "cylinder"];
+                /// Every generator, for the unknown-key message: the built-in ones, then the
+                /// formula surfaces.
+                const GENERATORS: [&str; BUILT_IN.len() + formula::KEYS.len()] = {
+                    let mut all = [""; BUILT_IN.len() + formula::KEYS.len()];
+                    let mut i = 0;
+                    while i < all.len() {
+                        all[i] = if i < BUILT_IN.len() {
+                            BUILT_IN[i]
+                        } else {
+                            formula::KEYS[i - BUILT_IN.len()]
+                        };
+                        i += 1;
+                    }
+                    all
+                };
                 let Some(key) = map.next_key::<String>()? else {
                     return Err(de::Error::custom(
                         "an empty mesh table: expected one generator, such as { sphere = { radius = 1.0 } }",
@@ -399,7 +400,7 @@ impl<'de> Deserialize<'de> for MeshSpec {
                         Some(surface) => {
                             return finish(map, &key, MeshSpec::Formula(Box::new(surface)));
                         }
-                        None => return Err(de::Error::unknown_variant(other, GENERATORS)),
+                        None => return Err(de::Error::unknown_variant(other, &GENERATORS)),
                     },
                 };
                 finish(map, &key, MeshSpec::Generated(generator))

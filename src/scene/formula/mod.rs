@@ -39,6 +39,22 @@ pub use self::values::MAX_RESOLUTION;
 use self::values::{Bounds, Range, Resolution, Segments, Text, parse_formula};
 use super::mesh::{Mesh, NormalsMode};
 
+/// The keys of a `mesh` table that are formula surfaces: the two general forms, then the
+/// named surfaces ([`NAMED`]).
+pub const KEYS: [&str; 8] = [
+    "parametric",
+    "implicit",
+    "klein_bottle",
+    "mobius",
+    "torus_knot",
+    "superellipsoid",
+    "heart",
+    "gyroid",
+];
+
+/// The named surfaces, each a set of formulas with parameters (`named::read`).
+pub const NAMED: &[&str] = KEYS.split_at(2).1;
+
 /// A surface given by formulas: the value of `mesh.parametric`, `mesh.implicit` or a named
 /// surface's key.
 #[derive(Clone, Debug, PartialEq)]
@@ -69,16 +85,8 @@ impl Surface {
         key: &str,
         map: &mut M,
     ) -> Result<Option<Surface>, M::Error> {
-        let key = match key {
-            "parametric" => "parametric",
-            "implicit" => "implicit",
-            "klein_bottle" => "klein_bottle",
-            "mobius" => "mobius",
-            "torus_knot" => "torus_knot",
-            "superellipsoid" => "superellipsoid",
-            "heart" => "heart",
-            "gyroid" => "gyroid",
-            _ => return Ok(None),
+        let Some(&key) = KEYS.iter().find(|&&k| k == key) else {
+            return Ok(None);
         };
         let shape = match key {
             "parametric" => Shape::Parametric(map.next_value::<RawParametric>()?.into()),
