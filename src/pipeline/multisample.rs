@@ -145,6 +145,13 @@ fn group_pixel(planes: &[TileBuffers], i: usize, x: usize, queue: &mut RowScratc
     }
 }
 
+/// A segment's pixels (`out`: at most 8): `q`, but `bg` in the lanes of bits `background`.
+#[inline(always)]
+fn write_pixels(out: &mut [u32], q: [u32; LANES], bg: u32, background: u8) {
+    let px = Mask8::from_bits(background).select_u32(bg, q);
+    out.copy_from_slice(&px[..out.len()]);
+}
+
 /// What the multisample resolve of a tile needs besides its planes.
 #[derive(Clone, Copy, Debug)]
 pub struct Resolve<'a> {
@@ -209,15 +216,14 @@ impl Resolve<'_> {
             shaded += u64::from(mask.count_ones());
             if agree == 0xff {
                 let q = self.shade.quantize_colors(self.kernel, c);
-                for (lane, px) in out.iter_mut().enumerate() {
-                    let covered = mask & (1 << lane) != 0;
-                    *px = if covered { q[lane] } else { bg };
-                    let color = if covered {
+                write_pixels(out, q, bg, !mask);
+                for (lane, &id) in ids.iter().enumerate().take(out.len()) {
+                    let color = if mask & (1 << lane) != 0 {
                         c.lane(lane)
                     } else {
                         self.background
                     };
-                    share(x + lane, ids[lane], u32::from(n), color);
+                    share(x + lane, id, u32::from(n), color);
                 }
                 continue;
             }
@@ -256,7 +262,9 @@ impl Resolve<'_> {
             let to_f32 = |v: [i32; LANES]| F32x8::new(v.map(|c| c as f32));
             scratch.first[k] = to_f32(f);
             scratch.background[k] = to_f32(b);
-            scratch.empty[k] = (0..LANES).fold(0, |m, l| m | (u8::from(b[l] == i32::from(n)) << l));
+            scratch.empty[k] = i32x8::new(b)
+                .simd_eq(i32x8::splat(i32::from(n)))
+                .to_bitmask() as u8;
             for lane in 0..out.len() {
                 if f[lane] > 0 {
                     share(x + lane, ids[lane], f[lane] as u32, c.lane(lane));
@@ -322,14 +330,7 @@ impl Resolve<'_> {
             let sum = has_first.select3(scratch.colors[k].mul_add(first, sum), sum);
             let sum = bg_color.mul_add(scratch.background[k], sum);
             let q = self.shade.quantize_colors(self.kernel, sum * inv_n);
-            let empty = scratch.empty[k];
-            for (lane, px) in out.iter_mut().enumerate() {
-                *px = if empty & (1 << lane) != 0 {
-                    bg
-                } else {
-                    q[lane]
-                };
-            }
+            write_pixels(out, q, bg, scratch.empty[k]);
         }
         shaded
     }
