@@ -2,7 +2,7 @@
 """specula against Mesa's llvmpipe on the same scene files, interleaved in one run.
 
     python3 benches/compare_llvmpipe.py --harness /tmp/mesa-anchor [--frames 10] [--rounds 3]
-        [--scenes perf_1m ...] [--threads 2 ...] [--pin]
+        [--scenes perf_1m ...] [--threads 2 ...] [--samples 4] [--pin]
 
 The harness is a copy of the llvmpipe harness after its setup.sh has run (see its README). For
 each scene and thread count, llvmpipe (render.py --mode glsl, LP_NUM_THREADS=N) and specula
@@ -57,10 +57,14 @@ def main():
     ap.add_argument("--specula", default=os.path.join(ROOT, "target/release/specula"))
     ap.add_argument("--scenes", nargs="+", choices=SCENES, default=SCENES)
     ap.add_argument("--threads", nargs="+", type=int, choices=(1, 2), default=(1, 2))
+    ap.add_argument("--samples", type=int, default=1, choices=(1, 4),
+                    help="samples per pixel for both: 4 is llvmpipe's 4x MSAA (the harness's "
+                    "--samples 4, resolved inside each frame) against specula --samples 4")
     ap.add_argument("--pin", action="store_true",
                     help="run one-thread measurements of both under taskset -c 0 (one vCPU each)")
     args = ap.parse_args()
     py = os.path.join(args.harness, ".venv/bin/python")
+    msaa = ["--samples", str(args.samples)] if args.samples > 1 else []
     rows = []
     for scene in args.scenes:
         path = os.path.join(args.harness, "scenes", f"{scene}.toml")
@@ -70,13 +74,14 @@ def main():
             for _ in range(args.rounds):
                 env = dict(os.environ, LP_NUM_THREADS=str(threads))
                 a = run([*pin, py, os.path.join(args.harness, "render.py"), path, "-o",
-                         "/tmp/lp.png", "--mode", "glsl", "--frames", str(args.frames)], env)
+                         "/tmp/lp.png", "--mode", "glsl", "--frames", str(args.frames),
+                         *msaa], env)
                 print(json.dumps({"scene": scene, "threads": threads, "pinned": bool(pin), **a}),
                       flush=True)
                 lp.append(a["ms_per_frame_median"])
                 lp_cores.append(a["cpu_s"] / a["wall_s"])
                 b = run([*pin, args.specula, "render", path, "-o", "/tmp/sp.png", "--threads",
-                         str(threads), "--frames", str(args.frames), "--json"])
+                         str(threads), "--frames", str(args.frames), "--json", *msaa])
                 print(json.dumps({"scene": scene, "pinned": bool(pin), **b}), flush=True)
                 sp.append(b["ms_per_frame_median"])
                 sp_cores.append(b["cpu_s"] / b["wall_s"])
