@@ -38,6 +38,16 @@ pub enum WriteError {
     },
 }
 
+impl WriteError {
+    /// The error of writing `path` that `source` describes: an I/O error, or the encoder's.
+    fn of(path: String, source: image::ImageError) -> Self {
+        match source {
+            image::ImageError::IoError(source) => Self::Io { path, source },
+            source => Self::Encode { path, source },
+        }
+    }
+}
+
 impl Framebuffer {
     /// An image filled with one color.
     #[must_use]
@@ -170,6 +180,11 @@ pub fn encode_png_rows(
 /// appear under its name, replacing any existing file in one rename. A failed or killed
 /// write leaves an existing file as it was.
 ///
+/// Only a regular file is replaced. A path that names something else (`/dev/null`, a
+/// terminal, a named pipe) is opened and written in place, as `cat > PATH` would: renaming
+/// over it would put a regular file where the device or pipe was (as root, over the
+/// system's `/dev/null`). A symbolic link stays a link: the file it points to is replaced.
+///
 /// On Linux the file is written unnamed (`O_TMPFILE` in the same directory), so a process
 /// killed mid-write (SIGKILL, a farm's preemption) leaves nothing behind; it is linked under a
 /// temporary name and renamed into place only once complete. Where the file system has no
@@ -186,6 +201,15 @@ pub fn write_atomically(
     let io = |source| WriteError::Io {
         path: display.clone(),
         source,
+    };
+    let target;
+    let path = match std::fs::metadata(path) {
+        Ok(m) if !m.is_file() && !m.is_dir() => return write_in_place(path, body, &display),
+        Ok(_) if path.is_symlink() => {
+            target = std::fs::canonicalize(path).map_err(io)?;
+            target.as_path()
+        }
+        _ => path,
     };
     let dir = path
         .parent()
@@ -215,18 +239,32 @@ pub fn write_atomically(
         if named {
             let _ = std::fs::remove_file(&tmp);
         }
-        return Err(match source {
-            image::ImageError::IoError(e) => io(e),
-            other => WriteError::Encode {
-                path: display,
-                source: other,
-            },
-        });
+        return Err(WriteError::of(display, source));
     }
     std::fs::rename(&tmp, path).map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
         io(e)
     })
+}
+
+/// [`write_atomically`] into an existing `path` that is not a regular file (a device, a
+/// pipe): opened for writing without truncating or replacing it, then written.
+fn write_in_place(
+    path: &Path,
+    body: impl FnOnce(&mut BufWriter<File>) -> Result<(), image::ImageError>,
+    display: &str,
+) -> Result<(), WriteError> {
+    let io = |source| WriteError::Io {
+        path: display.to_owned(),
+        source,
+    };
+    let file = std::fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .map_err(io)?;
+    let mut w = BufWriter::new(file);
+    body(&mut w).map_err(|source| WriteError::of(display.to_owned(), source))?;
+    w.flush().map_err(io)
 }
 
 /// An unnamed file in `dir` (`O_TMPFILE`), or `None` where the system or the file system

@@ -137,3 +137,80 @@ fn a_render_killed_mid_write_leaves_the_old_file_and_nothing_else() {
     assert_eq!(others(&dir, "big.png"), Vec::<String>::new());
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// An output that names a named pipe (or a device, such as `/dev/null`) is written into, not
+/// replaced: renaming a finished file over it would leave a regular file in its place, and
+/// as root that breaks the system's `/dev/null` for every later reader.
+#[cfg(target_os = "linux")]
+#[test]
+fn an_output_that_is_a_pipe_is_written_into_not_replaced() {
+    use rustix::fs::{CWD, FileType, Mode, mknodat};
+    use std::io::Read as _;
+    use std::os::unix::fs::FileTypeExt as _;
+    let dir = temp_dir("hardening-fifo");
+    let fifo = dir.join("out.png");
+    mknodat(CWD, &fifo, FileType::Fifo, Mode::from_raw_mode(0o600), 0).expect("mkfifo");
+    // The reader opens the pipe before the render does, and reads until the render closes it.
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || {
+            let mut bytes = Vec::new();
+            std::fs::File::open(fifo)
+                .unwrap()
+                .read_to_end(&mut bytes)
+                .unwrap();
+            bytes
+        })
+    };
+    let o = run_with_deadline(&[
+        "render",
+        "-o",
+        fifo.to_str().unwrap(),
+        "--width",
+        "64",
+        "--height",
+        "48",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // (Checked before joining: had the pipe been replaced, the reader would wait forever.)
+    let kind = std::fs::symlink_metadata(&fifo).unwrap().file_type();
+    assert!(kind.is_fifo(), "the pipe was replaced by {kind:?}");
+    let bytes = reader.join().unwrap();
+    let png = image::load_from_memory(&bytes).expect("a PNG came through the pipe");
+    assert_eq!((png.width(), png.height()), (64, 48));
+    assert_eq!(others(&dir, "out.png"), Vec::<String>::new(), "left behind");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// An output that is a symbolic link stays a link: the file it points to gets the image.
+#[cfg(unix)]
+#[test]
+fn an_output_that_is_a_link_keeps_the_link_and_replaces_its_file() {
+    let dir = temp_dir("hardening-link");
+    let (file, link) = (dir.join("frame.png"), dir.join("latest.png"));
+    std::fs::write(&file, b"the previous render").unwrap();
+    std::os::unix::fs::symlink("frame.png", &link).unwrap();
+    for name in ["latest.png", "frame.png"] {
+        let o = specula(&[
+            "render",
+            "-o",
+            dir.join(name).to_str().unwrap(),
+            "--width",
+            "64",
+            "--height",
+            "48",
+        ]);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        assert!(
+            std::fs::symlink_metadata(&link).unwrap().is_symlink(),
+            "{name}"
+        );
+        let png = image::open(&file).expect("the link's file is the PNG");
+        assert_eq!((png.width(), png.height()), (64, 48), "{name}");
+    }
+    let mut names = others(&dir, "");
+    names.sort();
+    assert_eq!(names, ["frame.png", "latest.png"], "left behind");
+    std::fs::remove_dir_all(dir).unwrap();
+}
