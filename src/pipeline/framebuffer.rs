@@ -183,7 +183,8 @@ pub fn encode_png_rows(
 /// Only a regular file is replaced. A path that names something else (`/dev/null`, a
 /// terminal, a named pipe) is opened and written in place, as `cat > PATH` would: renaming
 /// over it would put a regular file where the device or pipe was (as root, over the
-/// system's `/dev/null`). A symbolic link stays a link: the file it points to is replaced.
+/// system's `/dev/null`). A symbolic link stays a link: the file it points to is replaced
+/// (or created).
 ///
 /// On Linux the file is written unnamed (`O_TMPFILE` in the same directory), so a process
 /// killed mid-write (SIGKILL, a farm's preemption) leaves nothing behind; it is linked under a
@@ -205,8 +206,8 @@ pub fn write_atomically(
     let target;
     let path = match std::fs::metadata(path) {
         Ok(m) if !m.is_file() && !m.is_dir() => return write_in_place(path, body, &display),
-        Ok(_) if path.is_symlink() => {
-            target = std::fs::canonicalize(path).map_err(io)?;
+        _ if path.is_symlink() => {
+            target = link_target(path).map_err(io)?;
             target.as_path()
         }
         _ => path,
@@ -245,6 +246,18 @@ pub fn write_atomically(
         let _ = std::fs::remove_file(&tmp);
         io(e)
     })
+}
+
+/// The file the symbolic link `path` points to, followed to the end; for a link to a file not
+/// yet there (as `ln -s frame.png latest.png` before the first render), where it would be.
+fn link_target(path: &Path) -> std::io::Result<std::path::PathBuf> {
+    match std::fs::canonicalize(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            let dir = path.parent().unwrap_or(Path::new(""));
+            Ok(dir.join(std::fs::read_link(path)?))
+        }
+        resolved => resolved,
+    }
 }
 
 /// [`write_atomically`] into an existing `path` that is not a regular file (a device, a

@@ -183,7 +183,8 @@ fn an_output_that_is_a_pipe_is_written_into_not_replaced() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
-/// An output that is a symbolic link stays a link: the file it points to gets the image.
+/// An output that is a symbolic link stays a link: the file it points to gets the image,
+/// whether it is there yet or not.
 #[cfg(unix)]
 #[test]
 fn an_output_that_is_a_link_keeps_the_link_and_replaces_its_file() {
@@ -212,5 +213,19 @@ fn an_output_that_is_a_link_keeps_the_link_and_replaces_its_file() {
     let mut names = others(&dir, "");
     names.sort();
     assert_eq!(names, ["frame.png", "latest.png"], "left behind");
+    // A link to a file not yet there: the render creates the file, and the link stays.
+    std::fs::remove_file(&file).unwrap();
+    let o = specula(&[
+        "render",
+        "-o",
+        link.to_str().unwrap(),
+        "--width",
+        "8",
+        "--height",
+        "8",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::symlink_metadata(&link).unwrap().is_symlink());
+    assert_eq!(image::open(&file).expect("created").width(), 8);
     std::fs::remove_dir_all(dir).unwrap();
 }
