@@ -267,17 +267,14 @@ fn write_in_place(
     body: impl FnOnce(&mut BufWriter<File>) -> Result<(), image::ImageError>,
     display: &str,
 ) -> Result<(), WriteError> {
-    let io = |source| WriteError::Io {
-        path: display.to_owned(),
-        source,
-    };
+    let error = |source| WriteError::of(display.to_owned(), source);
     let file = std::fs::OpenOptions::new()
         .write(true)
         .open(path)
-        .map_err(io)?;
+        .map_err(|e| error(e.into()))?;
     let mut w = BufWriter::new(file);
-    body(&mut w).map_err(|source| WriteError::of(display.to_owned(), source))?;
-    w.flush().map_err(io)
+    body(&mut w).map_err(error)?;
+    w.flush().map_err(|e| error(e.into()))
 }
 
 /// An unnamed file in `dir` (`O_TMPFILE`), or `None` where the system or the file system

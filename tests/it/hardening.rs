@@ -72,6 +72,20 @@ fn others(dir: &Path, keep: &str) -> Vec<String> {
         .collect()
 }
 
+/// `specula render -o out --width W --height H` (the default scene).
+fn render_to(out: &Path, (width, height): (u32, u32)) -> std::process::Output {
+    let (w, h) = (width.to_string(), height.to_string());
+    specula(&[
+        "render",
+        "-o",
+        out.to_str().unwrap(),
+        "--width",
+        &w,
+        "--height",
+        &h,
+    ])
+}
+
 /// Whether process `pid` has a file open in `dir` (its output being written).
 fn writing_in(pid: u32, dir: &Path) -> bool {
     let Ok(fds) = std::fs::read_dir(format!("/proc/{pid}/fd")) else {
@@ -123,15 +137,7 @@ fn a_render_killed_mid_write_leaves_the_old_file_and_nothing_else() {
     assert_eq!(std::fs::read(&out).unwrap(), b"the previous render");
     assert_eq!(others(&dir, "big.png"), Vec::<String>::new(), "left behind");
     // An uninterrupted render replaces the file.
-    let o = specula(&[
-        "render",
-        "-o",
-        out.to_str().unwrap(),
-        "--width",
-        "64",
-        "--height",
-        "48",
-    ]);
+    let o = render_to(&out, (64, 48));
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(std::fs::read(&out).unwrap().starts_with(b"\x89PNG"));
     assert_eq!(others(&dir, "big.png"), Vec::<String>::new());
@@ -193,15 +199,7 @@ fn an_output_that_is_a_link_keeps_the_link_and_replaces_its_file() {
     std::fs::write(&file, b"the previous render").unwrap();
     std::os::unix::fs::symlink("frame.png", &link).unwrap();
     for name in ["latest.png", "frame.png"] {
-        let o = specula(&[
-            "render",
-            "-o",
-            dir.join(name).to_str().unwrap(),
-            "--width",
-            "64",
-            "--height",
-            "48",
-        ]);
+        let o = render_to(&dir.join(name), (64, 48));
         assert!(o.status.success(), "{name}: {}", stderr(&o));
         assert!(
             std::fs::symlink_metadata(&link).unwrap().is_symlink(),
@@ -215,15 +213,7 @@ fn an_output_that_is_a_link_keeps_the_link_and_replaces_its_file() {
     assert_eq!(names, ["frame.png", "latest.png"], "left behind");
     // A link to a file not yet there: the render creates the file, and the link stays.
     std::fs::remove_file(&file).unwrap();
-    let o = specula(&[
-        "render",
-        "-o",
-        link.to_str().unwrap(),
-        "--width",
-        "8",
-        "--height",
-        "8",
-    ]);
+    let o = render_to(&link, (8, 8));
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(std::fs::symlink_metadata(&link).unwrap().is_symlink());
     assert_eq!(image::open(&file).expect("created").width(), 8);
